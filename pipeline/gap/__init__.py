@@ -5,19 +5,28 @@ Effects (:data:`EFFECTS`) add what the simulator leaves out to a simulated
 dataset is from a recorded one (:func:`task_gap`, after :func:`check_compatible`);
 :func:`calibrate_effect`, :func:`rank_effects`
 and :func:`diagnose_effects` fit each candidate effect to the recording and
-say which one explains the gap, or that none does ('unexplained').
+say which one explains the gap, or that none does ('unexplained');
+:func:`diagnose_gap` runs the whole diagnosis on two batches in the order
+domain (:func:`gap_features`), locates the gap (:func:`localise_gap`) and
+combines the best effects greedily.
 """
 from ._calibrate import Calibration, calibrate_effect, diagnose_effects, gap_score, rank_effects
+from ._diagnose import GapDiagnosis, diagnose_gap
+from ._features import gap_bands, gap_features, order_spectra
+from ._localise import localise_gap, residual_parts
+from ._space import param_space
 from ._task import Compatibility, check_compatible, task_gap
 from ._effects import (
     EFFECTS,
     AdditiveNoise,
+    BacklashRattle,
     BearingTone,
     Effect,
     MainsInterference,
     SensorBandLimit,
     ShaftModulation,
     SpeedFluctuation,
+    ToothProfileErrors,
     TransmissionPath,
     register_effect,
 )
@@ -43,6 +52,8 @@ __all__ = [
     "BearingTone",
     "MainsInterference",
     "SensorBandLimit",
+    "ToothProfileErrors",
+    "BacklashRattle",
     "MMDResult",
     "DomainAUCResult",
     "mmd_test",
@@ -59,4 +70,12 @@ __all__ = [
     "Compatibility",
     "check_compatible",
     "task_gap",
+    "param_space",
+    "gap_features",
+    "gap_bands",
+    "order_spectra",
+    "localise_gap",
+    "residual_parts",
+    "GapDiagnosis",
+    "diagnose_gap",
 ]

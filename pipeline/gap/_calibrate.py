@@ -9,25 +9,25 @@ interval, and :func:`diagnose_effects` names the best one, or says
 
 Optimiser
 ---------
-Parameters are mapped linearly to the unit box ``[0, 1]^d`` through the
-effect's ``bounds``.  The search is a seeded random search followed by a
-bounded Nelder-Mead polish: the box centre and ``n_init - 1`` uniform random
-points (``n_init = max(d + 1, budget // 3)``) are evaluated, then
+Parameters are mapped to the unit box ``[0, 1]^d`` (:mod:`pipeline.gap._space`:
+linear, logarithmic for bounds spanning a factor of 100 or more, rounded for
+integers, one coordinate per element of a sequence, frequencies capped at
+0.45 fs).  The search is a seeded space-filling start followed by a bounded
+Nelder-Mead polish: the effect's own current values and ``n_init - 1`` Latin
+hypercube points (``n_init = max(d + 1, 0.3 budget)``) are evaluated, then
 ``scipy.optimize.minimize(method='Nelder-Mead')`` starts from the best of them
 with an initial simplex of side 0.15 and the remaining evaluations.  The
 random start guards against the flat regions of a kernel measure far from the
-optimum, where a simplex started at the centre can stall.  Every evaluation
+optimum, where a simplex started at one point can stall.  Every evaluation
 applies the effect with one fixed ``random_state`` (common random numbers), so
 the objective is a deterministic function of the parameters and the whole
 calibration is reproducible.
 
 Which parameters are fitted
 ---------------------------
-Scalar, real-valued parameters listed in ``bounds``.  Integer parameters
-(``integer_params``, e.g. ``MainsInterference.n_harmonics`` or
-``SensorBandLimit.bits``) and sequence-valued parameters (several resonances of
-``TransmissionPath``) keep the value set on the effect; pass ``params=`` to
-:func:`calibrate_effect` to fit a chosen subset.
+Every parameter in the effect's ``bounds`` by default, integers and
+sequences included; pass ``params=`` to :func:`calibrate_effect` to fit a
+chosen subset and keep the others at the values set on the effect.
 
 Significance
 ------------
@@ -61,14 +61,16 @@ from .._validation import (
 )
 from ._effects import EFFECTS, Effect
 from ._measures import _mmd2_unbiased, domain_classifier_auc
+from ._space import param_space, to_params
 
 __all__ = ["Calibration", "calibrate_effect", "diagnose_effects", "gap_score", "rank_effects"]
 
 _MEASURES = ("mmd", "auc")
 _BANDWIDTH_SCALES = (0.5, 1.0, 2.0, 4.0)
 _MIN_STD = 1e-12
-_INIT_FRACTION = 0.5  # share of the budget spent on the space-filling start
-_SIMPLEX_SIDE = 0.3  # initial Nelder-Mead simplex side, in the unit box
+_COMPRESS = 2.0  # standard scores above about this are compressed (asinh) in the MMD
+_INIT_FRACTION = 0.3  # share of the budget spent on the space-filling start
+_SIMPLEX_SIDE = 0.15  # initial Nelder-Mead simplex side, in the unit box
 
 
 class Calibration(NamedTuple):
@@ -86,6 +88,8 @@ class Calibration(NamedTuple):
         :func:`gap_score` of the simulation with the calibrated effect.
     n_evals : int
         Number of objective evaluations used (at most ``budget``).
+    fitted : tuple of str
+        The coordinates fitted (``'snr_db'``, ``'frequency[0]'``, ...).
     """
 
     effect_name: str
@@ -93,6 +97,7 @@ class Calibration(NamedTuple):
     score_before: float
     score_after: float
     n_evals: int
+    fitted: tuple = ()
 
 
 # ----------------------------------------------------------------------------- validation
@@ -164,10 +169,16 @@ def _real_bandwidth(Zr):
     return float(np.median(d)) if d.size else 1.0
 
 
+def _compress(Z):
+    """Standard scores beyond a few units compressed logarithmically (asinh), see gap_score."""
+    return _COMPRESS * np.arcsinh(Z / _COMPRESS)
+
+
 def _score(Xs, Xr, measure, seed):
     """gap_score on validated tables (no checks)."""
     Zs, Zr = _standardise(Xs, Xr)
     if measure == "mmd":
+        Zs, Zr = _compress(Zs), _compress(Zr)
         return _mmd_fixed(Zs, Zr, _real_bandwidth(Zr))
     cv = int(min(5, len(Zs), len(Zr)))
     with warnings.catch_warnings():
@@ -227,43 +238,16 @@ def gap_score(sim_features, real_features, *, measure="mmd", random_state=0):
 
 
 # ----------------------------------------------------------------------------- calibration
-def _free_params(effect, params):
-    bounds = type(effect).bounds
-    current = effect.get_params()
-    if params is None:
-        names = [
-            k
-            for k in bounds
-            if k not in effect.integer_params
-            and isinstance(current[k], numbers.Real)
-            and not isinstance(current[k], bool)
-        ]
-    else:
-        names = [params] if isinstance(params, str) else list(params)
-        for k in names:
-            check_option("params", k, list(bounds))
-            if k in effect.integer_params:
-                raise ParameterError(
-                    f"{type(effect).__name__}: {k!r} is an integer parameter and cannot be calibrated by "
-                    "Nelder-Mead; set it on the effect and leave it out of 'params'."
-                )
-            if not isinstance(current[k], numbers.Real):
-                raise ParameterError(
-                    f"{type(effect).__name__}: {k!r} holds a sequence ({current[k]!r}); only scalar "
-                    "parameters can be calibrated. Set a scalar value on the effect first."
-                )
-    lows = np.array([float(bounds[k][0]) for k in names])
-    highs = np.array([float(bounds[k][1]) for k in names])
-    return names, lows, highs
-
-
 def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, rng):
-    """Core of calibrate_effect on validated input; returns (Calibration, calibrated effect, Xs_after)."""
+    """Core of calibrate_effect on validated input.
+
+    Returns (Calibration, calibrated effect, features after, seed of the measure, batch with the effect).
+    """
     from sklearn.base import clone
 
     name = type(effect).__name__
     effect = clone(effect)
-    names, lows, highs = _free_params(effect, params)
+    space = param_space(effect, params, fs=sim_batch.fs)
     apply_seed = int(rng.integers(2**31 - 1))
     score_seed = int(rng.integers(2**31 - 1))
     score_before = _score(Xs0, Xr, measure, score_seed)
@@ -271,7 +255,7 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
     cache = {}
 
     def features_for(u):
-        eff = clone(effect).set_params(**{k: float(v) for k, v in zip(names, lows + u * (highs - lows))})
+        eff = clone(effect).set_params(**to_params(space, u))
         out = eff.apply(sim_batch, random_state=apply_seed)
         X = _as_features(feature_fn(out), "feature_fn(batch)")
         if X.shape[1] != n_cols:
@@ -279,7 +263,7 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
                 f"'feature_fn' returned {X.shape[1]} columns for the batch with {name}, but "
                 f"'real_features' has {n_cols}."
             )
-        return eff, X
+        return eff, X, out
 
     def objective(u):
         u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
@@ -289,24 +273,26 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
         if len(cache) >= budget:
             raise _BudgetExhausted
         try:
-            _, X = features_for(u)
+            X = features_for(u)[1]
             s = _score(X, Xr, measure, score_seed)
         except ParameterError as err:
             if "feature_fn" in str(err):
                 raise
-            # the effect refuses these parameters (e.g. a frequency above Nyquist)
+            # the effect refuses these parameters (e.g. a speed ripple that stops the shaft)
             s = np.inf
         if not np.isfinite(s):
             s = (abs(score_before) + 1.0) * 10.0
         cache[key] = (float(s), u)
         return float(s)
 
-    if not names:
+    current = effect.get_params()
+    start = np.array([c.position(current[c.name] if c.index is None else current[c.name][c.index]) for c in space])
+    if not space:
         best_u = np.zeros(0)
     else:
-        d = len(names)
+        d = len(space)
         n_init = min(budget, max(d + 1, int(budget * _INIT_FRACTION)))
-        starts = [np.full(d, 0.5)]
+        starts = [start]
         if n_init > 1:
             starts += list(qmc.LatinHypercube(d, seed=rng).random(n_init - 1))
         for u in starts:
@@ -326,11 +312,11 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
             except _BudgetExhausted:
                 pass
         best_u = min(cache.values(), key=lambda t: t[0])[1]
-    best, Xs1 = features_for(best_u)
+    best, Xs1, batch_after = features_for(best_u)
     score_after = _score(Xs1, Xr, measure, score_seed)
-    params_out = {k: (float(v) if k in names else v) for k, v in best.get_params().items()}
-    cal = Calibration(name, params_out, float(score_before), float(score_after), max(len(cache), 1))
-    return cal, best, Xs1, score_seed
+    cal = Calibration(name, dict(best.get_params()), float(score_before), float(score_after), max(len(cache), 1),
+                      tuple(c.label for c in space))
+    return cal, best, Xs1, score_seed, batch_after
 
 
 class _BudgetExhausted(Exception):
@@ -375,8 +361,8 @@ def calibrate_effect(effect, sim_batch, real_features, *, feature_fn, measure="m
         Maximum number of objective evaluations (each applies the effect and
         computes the features once).
     params : str or sequence of str, default=None
-        Parameters to fit; by default every scalar, non-integer parameter in
-        the effect's ``bounds``.
+        Parameters to fit; by default every parameter in the effect's
+        ``bounds`` (see the module docstring for how each is searched).
     random_state : None, int or numpy.random.Generator, default=0
         Seeds the random starts, the single noise draw of the effect used in
         every evaluation (common random numbers) and the ``'auc'`` folds.
@@ -384,15 +370,15 @@ def calibrate_effect(effect, sim_batch, real_features, *, feature_fn, measure="m
     Returns
     -------
     Calibration
-        ``effect_name``, ``params`` (all parameters, fitted ones as floats
-        within ``bounds``), ``score_before``, ``score_after`` and ``n_evals``.
+        ``effect_name``, ``params`` (all parameters, fitted ones within
+        ``bounds``), ``score_before``, ``score_after``, ``n_evals`` and
+        ``fitted``.
 
     Raises
     ------
     ParameterError
         If the feature tables disagree in columns, ``measure`` is unknown,
-        ``budget < 1``, or ``params`` names an unknown, integer or
-        sequence-valued parameter.
+        ``budget < 1``, or ``params`` names a parameter not in ``bounds``.
     TypeError
         If ``sim_batch`` is not a SignalBatch or ``feature_fn`` is not callable.
 
@@ -403,8 +389,8 @@ def calibrate_effect(effect, sim_batch, real_features, *, feature_fn, measure="m
     Notes
     -----
     See the module docstring for the optimiser.  ``score_after`` never
-    exceeds the score at the box centre; it may exceed ``score_before`` when
-    the effect only makes the match worse.
+    exceeds the score at the effect's starting values; it may exceed
+    ``score_before`` when the effect only makes the match worse.
     """
     effect = _resolve_effect(effect)
     Xr, Xs0, budget = _check_common(sim_batch, real_features, feature_fn, measure, budget, random_state)
@@ -415,6 +401,17 @@ def calibrate_effect(effect, sim_batch, real_features, *, feature_fn, measure="m
 # ----------------------------------------------------------------------------- ranking
 def _shrinkage(before, after):
     return 1.0 - after / before if before > 0 else np.nan
+
+
+def _both_measures(Xs0, Xs1, Xr, seed):
+    """MMD and domain AUC before and after, and the share of each removed."""
+    out = {}
+    for m in _MEASURES:
+        before, after = _score(Xs0, Xr, m, seed), _score(Xs1, Xr, m, seed)
+        shift = 0.5 if m == "auc" else 0.0  # report the AUC itself, not its excess over chance
+        out.update({f"{m}_before": before + shift, f"{m}_after": after + shift,
+                    f"shrinkage_{m}": _shrinkage(before, after)})
+    return out
 
 
 def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd", budget=30, n_boot=100,
@@ -456,7 +453,13 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
         unbiased MMD² can fall below 0), ``shrinkage_low``,
         ``shrinkage_high`` (percentile bootstrap interval, rows of the
         recorded table and, paired, of the plain and calibrated simulated
-        tables resampled), ``significant`` and ``n_evals``.
+        tables resampled), ``significant``, ``n_evals``, and for both
+        measures whatever ``measure`` was calibrated on: ``mmd_before``,
+        ``mmd_after``, ``shrinkage_mmd``, ``auc_before``, ``auc_after``
+        (the cross-validated domain AUC itself) and ``shrinkage_auc`` (the
+        share of the AUC's excess over 0.5 removed), and ``note``: why an
+        effect could not be calibrated on this batch (it is then listed
+        last with NaN scores and a warning), else ''.
 
     Raises
     ------
@@ -494,7 +497,18 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
     rows = []
     for effect, ss in zip(effects, seeds):
         rng = np.random.default_rng(ss)
-        cal, _, Xs1, score_seed = _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, None, rng)
+        try:
+            cal, _, Xs1, score_seed, _ = _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, None,
+                                                     rng)
+        except ParameterError as err:
+            if "feature_fn" in str(err):
+                raise
+            # the effect cannot be applied to this batch at all: listed, never silently dropped
+            warnings.warn(f"{type(effect).__name__} was not calibrated: {err}", UserWarning, stacklevel=2)
+            rows.append({"effect": type(effect).__name__, "params": effect.get_params(), "score_before": np.nan,
+                         "score_after": np.nan, "shrinkage": np.nan, "shrinkage_low": np.nan,
+                         "shrinkage_high": np.nan, "significant": False, "n_evals": 0, "note": str(err)})
+            continue
 
         def ratio(S, R, _seed=score_seed):
             return _shrinkage(_score(S[:, :d], R, measure, _seed), _score(S[:, d:], R, measure, _seed))
@@ -516,10 +530,13 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
             "shrinkage_high": high,
             "significant": bool(np.isfinite(low) and low > min_shrinkage),
             "n_evals": cal.n_evals,
+            **_both_measures(Xs0, Xs1, Xr, score_seed),
+            "note": "",
         })
-    if not np.isfinite(rows[0]["shrinkage"]):
+    baseline = _score(Xs0, Xr, measure, 0)
+    if baseline <= 0:
         warnings.warn(
-            f"The plain simulation shows no gap on {measure!r} (score {rows[0]['score_before']:.3g} <= 0): "
+            f"The plain simulation shows no gap on {measure!r} (score {baseline:.3g} <= 0): "
             "there is nothing for an effect to explain, and no effect is called significant.",
             UserWarning,
             stacklevel=2,

@@ -3,8 +3,10 @@
 Each effect is what a real measurement chain adds to the gear-mesh vibration
 that the simulator computes: the structure between mesh and sensor, noise,
 speed ripple, shaft eccentricity, a bearing defect, mains pick-up and the
-sensor/ADC itself.  Applied to a :class:`~pipeline.io.SignalBatch`, an effect
-returns a **new** batch; the input is never modified.
+sensor/ADC itself, plus post-processing approximations of two in-mesh effects
+(per-tooth profile errors and backlash rattle, see below).  Applied to a
+:class:`~pipeline.io.SignalBatch`, an effect returns a **new** batch; the input
+is never modified.
 
 The plug-in protocol
 --------------------
@@ -20,24 +22,46 @@ An effect is a class that
 * implements ``_apply(x, batch, rng)``, where ``x`` is a float64 copy of
   ``batch.signals`` of shape ``(n_signals, ..., n_samples)``, returning the new
   signals, or a tuple ``(signals, changes)`` with ``changes`` a dict of other
-  :class:`SignalBatch` fields to replace (``speed``, ``tach``).
+  :class:`SignalBatch` fields to replace (``speed``, ``tach``);
+* optionally declares ``benchmark_ranges``: a dict mapping parameter names
+  (keys of ``bounds``) to three ``(low, high)`` ranges, for the strengths
+  1 (weak), 2 (medium) and 3 (strong), each inside ``bounds``.
+  :meth:`Effect.random_instance` draws those parameters uniformly from the
+  range of the asked strength (integers rounded, frequencies used as given);
+  the parameters not listed keep their defaults.  Without it,
+  ``random_instance`` is unavailable;
+* optionally declares ``frequency_params``: a tuple of the parameter names
+  given in Hz that must lie below the Nyquist frequency of the batch, so that
+  a calibrator can cap their search range (at 0.45 fs);
+* optionally declares ``log_params``: parameters (amplitudes, gains) whose
+  lower bound is 0 but which a calibrator should search on a log scale;
+* optionally declares ``fit_params``: the parameters a calibrator fits by
+  default (all of ``bounds`` when absent), e.g. ``TransmissionPath`` leaves
+  out ``direct_gain``, which only scales the level once ``gain`` is free.
 
 ``Effect.apply(batch, *, random_state=None)`` validates the parameters against
 ``bounds`` (errors name the effect, the parameter, the range and the value),
 draws all randomness from ``np.random.default_rng(random_state)``, keeps the
 signal dtype and records the effect and its parameters in
 ``info["effects"]`` of the returned batch.  Decorate the class with
-:func:`register_effect` to add it to :data:`EFFECTS`; the diagnosis looks
-effects up there only, so a new effect needs no change anywhere else.
+:func:`register_effect` to add it to :data:`EFFECTS` (it also checks
+``benchmark_ranges`` and ``frequency_params``); the diagnosis looks effects up
+there only, so a new effect needs no change anywhere else.
 
-Not in this library
--------------------
-Per-tooth profile errors and backlash / tooth separation act inside the mesh
-(they change e(t) and the contact force, hence the dynamic response) and
-cannot be added to a finished signal.  They belong to the simulator
-configuration: the ``relief`` and ``backlash`` options and the fault options of
-:func:`pipeline.simulate.generate_batch`.  A diagnosis that needs them must
-re-simulate rather than post-process.
+In-mesh effects: post-processing approximations
+-----------------------------------------------
+Per-tooth profile errors and backlash / tooth separation act inside the mesh:
+they change the transmission error e(t) and the contact force, hence the whole
+dynamic response.  :class:`ToothProfileErrors` and :class:`BacklashRattle`
+only approximate their signatures on a finished signal: a per-tooth amplitude
+and timing modulation of the signal along the shaft angle (sidebands at every
+shaft order around the mesh harmonics), and impacts at tooth engagement
+ringing at a structural resonance.  They do not reproduce the nonlinear
+dynamics (the response of the system's modes to the changed excitation, load
+dependence, the jump phenomena of contact loss).  The exact versions are
+simulator options: the ``relief`` and ``backlash`` options and the fault
+options of :func:`pipeline.simulate.generate_batch`; a diagnosis that needs
+the exact physics must re-simulate rather than post-process.
 """
 from __future__ import annotations
 
@@ -62,6 +86,8 @@ __all__ = [
     "BearingTone",
     "MainsInterference",
     "SensorBandLimit",
+    "ToothProfileErrors",
+    "BacklashRattle",
 ]
 
 EFFECTS: dict = {}
@@ -73,8 +99,40 @@ def register_effect(cls):
         raise TypeError(f"register_effect expects a subclass of Effect, got {cls!r}.")
     if not isinstance(getattr(cls, "bounds", None), dict):
         raise TypeError(f"{cls.__name__} must define a class attribute 'bounds' (dict name -> (low, high)).")
+    _check_benchmark_ranges(cls)
+    freq = getattr(cls, "frequency_params", ())
+    if isinstance(freq, str) or not all(isinstance(k, str) and k in cls.bounds for k in freq):
+        raise TypeError(
+            f"{cls.__name__}.frequency_params must be a tuple of parameter names in bounds "
+            f"{sorted(cls.bounds)}, got {freq!r}."
+        )
     EFFECTS[cls.__name__] = cls
     return cls
+
+
+def _check_benchmark_ranges(cls):
+    """Check ``cls.benchmark_ranges``: name in bounds -> three (low, high) ranges inside the bounds."""
+    name = cls.__name__
+    ranges = getattr(cls, "benchmark_ranges", {})
+    if not isinstance(ranges, dict):
+        raise TypeError(f"{name}.benchmark_ranges must be a dict name -> three (low, high) ranges, got {ranges!r}.")
+    for key, triple in ranges.items():
+        if key not in cls.bounds:
+            raise TypeError(f"{name}.benchmark_ranges names {key!r}, which is not in bounds {sorted(cls.bounds)}.")
+        low_b, high_b = cls.bounds[key]
+        ok = isinstance(triple, (list, tuple)) and len(triple) == 3
+        ok = ok and all(isinstance(r, (list, tuple)) and len(r) == 2 for r in triple)
+        if not ok:
+            raise TypeError(
+                f"{name}.benchmark_ranges[{key!r}] must hold three (low, high) ranges "
+                f"(strengths 1, 2, 3), got {triple!r}."
+            )
+        for strength, (low, high) in enumerate(triple, start=1):
+            if not (low_b <= low <= high <= high_b):
+                raise TypeError(
+                    f"{name}.benchmark_ranges[{key!r}] for strength {strength} is ({low:g}, {high:g}), "
+                    f"which is not an interval inside bounds [{low_b:g}, {high_b:g}]."
+                )
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -170,6 +228,72 @@ def _check_below_nyquist(effect, name, values, fs):
             )
 
 
+def _tooth_count(batch, name):
+    """Number of teeth z1 of the input gear per signal, int array of shape (n_signals,).
+
+    From ``meta['z1']`` when present, else ``mesh_hz / speed_hz`` rounded.
+    """
+    meta = batch.meta
+    if "z1" in meta.columns:
+        z = meta["z1"].to_numpy(float)
+        source = "meta['z1']"
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = meta["mesh_hz"].to_numpy(float) / meta["speed_hz"].to_numpy(float)
+        source = "meta['mesh_hz'] / meta['speed_hz']"
+    if not np.all(np.isfinite(z)) or np.any(np.rint(z) < 2):
+        bad = z[~np.isfinite(z) | (np.nan_to_num(np.rint(z), nan=0.0) < 2)][0]
+        raise ParameterError(
+            f"{name} needs the number of teeth z1 of the input gear: give meta['z1'] (an integer >= 2), "
+            f"or finite, positive meta['mesh_hz'] and meta['speed_hz'] (z1 = mesh_hz / speed_hz); "
+            f"{source} gives {bad:g}."
+        )
+    return np.rint(z).astype(np.int64)
+
+
+def _impact_ringing(x, theta, angles, weights, resonance_hz, damping, amplitude, fs):
+    """Impacts at given shaft angles, each ringing as a damped sinusoid, scaled to an RMS.
+
+    Parameters
+    ----------
+    x : ndarray of shape (n_signals, ..., n_samples)
+        The signals; the component is scaled to ``amplitude * rms(x)`` per signal and channel.
+    theta : ndarray of shape (n_signals, n_samples)
+        Input-shaft angle in rad (monotone).
+    angles, weights : ndarray of shape (n_signals, n_impacts)
+        Shaft angles in rad of the impacts and their (relative) strengths;
+        impacts outside the record are dropped.
+    resonance_hz : float
+        Frequency in Hz of the excited resonance (below fs/2).
+    damping : float
+        Damping ratio of the resonance.
+    amplitude : float
+        RMS of the component relative to the RMS of ``x``.
+    fs : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    ndarray of the shape of ``x``
+        The ringing component (shared by the channels of a signal); zero where no impact falls.
+    """
+    n_sig, n = theta.shape
+    train = np.zeros((n_sig, n))
+    for i in range(n_sig):
+        pos = np.interp(angles[i], theta[i], np.arange(n), left=-1, right=n)
+        idx = np.rint(pos).astype(np.int64)
+        keep = (idx >= 0) & (idx < n)
+        np.add.at(train[i], idx[keep], weights[i][keep])
+    # damped sinusoid impulse response: two-pole resonator
+    wn = 2 * np.pi * resonance_hz
+    r = np.exp(-damping * wn / fs)
+    wd = wn * np.sqrt(1 - damping**2) / fs
+    ring = signal.lfilter([0.0, np.sin(wd)], [1.0, -2 * r * np.cos(wd), r * r], train, axis=-1)
+    ring = _per_signal(ring, x) * np.ones_like(x)
+    ring *= amplitude * _rms(x) / np.maximum(_rms(ring), 1e-300)
+    return ring
+
+
 # ----------------------------------------------------------------------------- base
 class Effect(BaseEstimator, metaclass=abc.ABCMeta):
     """Base class of the effects; see the module docstring for the protocol.
@@ -180,6 +304,11 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
         Parameter name -> (low, high), closed interval, checked in ``apply``.
     integer_params : tuple of str
         Parameters that must be integers.
+    benchmark_ranges : dict, optional
+        Parameter name -> three ``(low, high)`` ranges, for the strengths 1 (weak),
+        2 (medium) and 3 (strong), used by :meth:`random_instance`.
+    frequency_params : tuple of str, optional
+        Parameters given in Hz that must lie below the Nyquist frequency.
 
     Examples
     --------
@@ -200,6 +329,64 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
 
     bounds: dict = {}
     integer_params: tuple = ()
+    benchmark_ranges: dict = {}
+    frequency_params: tuple = ()
+
+    @classmethod
+    def random_instance(cls, strength, random_state=None):
+        """An instance with the ``benchmark_ranges`` parameters drawn for a strength.
+
+        Every parameter listed in ``benchmark_ranges`` is drawn uniformly from its
+        range for ``strength`` (integers rounded; frequency ranges are used as
+        given, so check them against the batch's Nyquist frequency); the other
+        parameters keep their defaults.
+
+        Parameters
+        ----------
+        strength : {1, 2, 3}
+            1 weak, 2 medium, 3 strong.
+        random_state : None, int or numpy.random.Generator, default=None
+            Seed of the draw.
+
+        Returns
+        -------
+        Effect
+            A new instance of ``cls``.
+
+        Raises
+        ------
+        ParameterError
+            If ``strength`` is not 1, 2 or 3, or the class has no ``benchmark_ranges``.
+
+        Examples
+        --------
+        >>> from pipeline.gap import AdditiveNoise
+        >>> effect = AdditiveNoise.random_instance(3, random_state=0)
+        >>> low, high = AdditiveNoise.benchmark_ranges["snr_db"][2]
+        >>> bool(low <= effect.snr_db <= high)
+        True
+        >>> AdditiveNoise.random_instance(4)
+        Traceback (most recent call last):
+        ...
+        pipeline._validation.ParameterError: AdditiveNoise.random_instance: 'strength' must be 1 (weak), ...
+        """
+        name = cls.__name__
+        if isinstance(strength, bool) or not isinstance(strength, numbers.Integral) or strength not in (1, 2, 3):
+            raise ParameterError(
+                f"{name}.random_instance: 'strength' must be 1 (weak), 2 (medium) or 3 (strong), got {strength!r}."
+            )
+        if not cls.benchmark_ranges:
+            raise ParameterError(
+                f"{name}.random_instance needs the class attribute 'benchmark_ranges' "
+                "(name -> three (low, high) ranges), which this effect does not define."
+            )
+        rng = np.random.default_rng(random_state)
+        params = {}
+        for key, ranges in cls.benchmark_ranges.items():
+            low, high = ranges[int(strength) - 1]
+            value = float(rng.uniform(low, high))
+            params[key] = round(value) if key in cls.integer_params else value
+        return cls(**params)
 
     def _check_params(self):
         name = type(self).__name__
@@ -294,7 +481,16 @@ class TransmissionPath(Effect):
         Gain of the direct (quasi-static) path.
     """
 
-    bounds = {"frequency": (1.0, 1e5), "damping": (1e-3, 0.5), "gain": (0.0, 100.0), "direct_gain": (0.0, 10.0)}
+    bounds = {"frequency": (20.0, 1e5), "damping": (1e-3, 0.5), "gain": (0.0, 100.0), "direct_gain": (0.0, 10.0)}
+    frequency_params = ("frequency",)
+    # the shape depends on gain / direct_gain only; the overall level is the direct gain's
+    fit_params = ("frequency", "damping", "gain")
+    log_params = ("gain",)
+    benchmark_ranges = {
+        "frequency": ((1500.0, 5000.0),) * 3,
+        "damping": ((0.03, 0.08),) * 3,
+        "gain": ((1.0, 2.0), (3.0, 5.0), (8.0, 12.0)),
+    }
 
     def __init__(self, frequency=3000.0, damping=0.05, gain=5.0, direct_gain=1.0):
         self.frequency = frequency
@@ -343,6 +539,10 @@ class AdditiveNoise(Effect):
     """
 
     bounds = {"snr_db": (-20.0, 80.0), "colour": (0.0, 2.0)}
+    benchmark_ranges = {
+        "snr_db": ((20.0, 25.0), (10.0, 15.0), (0.0, 5.0)),
+        "colour": ((0.0, 1.0),) * 3,
+    }
 
     def __init__(self, snr_db=20.0, colour=0.0):
         self.snr_db = snr_db
@@ -387,6 +587,11 @@ class SpeedFluctuation(Effect):
     """
 
     bounds = {"ripple_amplitude": (0.0, 0.3), "ripple_hz": (0.0, 1000.0), "walk_std": (0.0, 0.2)}
+    frequency_params = ("ripple_hz",)
+    benchmark_ranges = {
+        "ripple_amplitude": ((0.01, 0.02), (0.03, 0.05), (0.07, 0.1)),
+        "ripple_hz": ((5.0, 40.0),) * 3,
+    }
 
     def __init__(self, ripple_amplitude=0.02, ripple_hz=1.0, walk_std=0.0):
         self.ripple_amplitude = ripple_amplitude
@@ -456,6 +661,12 @@ class ShaftModulation(Effect):
         "pm2": (0.0, np.pi),
         "phase": (0.0, 2 * np.pi),
     }
+    benchmark_ranges = {
+        "am1": ((0.05, 0.1), (0.15, 0.25), (0.35, 0.5)),
+        "am2": ((0.0, 0.05), (0.05, 0.1), (0.1, 0.2)),
+        "pm1": ((0.05, 0.1), (0.15, 0.3), (0.4, 0.6)),
+        "phase": ((0.0, 2 * np.pi),) * 3,
+    }
 
     def __init__(self, am1=0.1, am2=0.0, pm1=0.0, pm2=0.0, phase=0.0):
         self.am1 = am1
@@ -517,6 +728,15 @@ class BearingTone(Effect):
         "amplitude": (0.0, 10.0),
         "jitter": (0.0, 0.2),
     }
+    frequency_params = ("resonance_hz",)
+    log_params = ("amplitude",)
+    benchmark_ranges = {
+        "order": ((3.0, 6.0),) * 3,
+        "resonance_hz": ((2000.0, 5000.0),) * 3,
+        "damping": ((0.03, 0.08),) * 3,
+        "amplitude": ((0.1, 0.2), (0.3, 0.5), (0.8, 1.2)),
+        "jitter": ((0.005, 0.02),) * 3,
+    }
 
     def __init__(self, order=3.57, resonance_hz=4000.0, damping=0.05, amplitude=0.3, jitter=0.01):
         self.order = order
@@ -530,25 +750,15 @@ class BearingTone(Effect):
         theta, _ = _shaft_angle(batch, name)
         fs = float(batch.fs)
         _check_below_nyquist(name, "resonance_hz", self.resonance_hz, fs)
-        n_sig, n = theta.shape
+        n_sig = theta.shape[0]
         spacing = 2 * np.pi / self.order
         n_imp = int(np.ceil(theta[:, -1].max() / spacing)) + 2
         start = rng.uniform(0, spacing, size=(n_sig, 1))
         slip = rng.standard_normal((n_sig, n_imp)) * self.jitter * spacing
         angles = start + spacing * np.arange(n_imp)[None, :] + slip
-        train = np.zeros((n_sig, n))
-        for i in range(n_sig):
-            pos = np.interp(angles[i], theta[i], np.arange(n), left=-1, right=n)
-            idx = np.rint(pos).astype(np.int64)
-            idx = idx[(idx >= 0) & (idx < n)]
-            np.add.at(train[i], idx, 1.0)
-        # damped sinusoid impulse response: two-pole resonator
-        wn = 2 * np.pi * self.resonance_hz
-        r = np.exp(-self.damping * wn / fs)
-        wd = wn * np.sqrt(1 - self.damping**2) / fs
-        ring = signal.lfilter([0.0, np.sin(wd)], [1.0, -2 * r * np.cos(wd), r * r], train, axis=-1)
-        ring = _per_signal(ring, x) * np.ones_like(x)
-        ring *= self.amplitude * _rms(x) / np.maximum(_rms(ring), 1e-300)
+        ring = _impact_ringing(
+            x, theta, angles, np.ones_like(angles), self.resonance_hz, self.damping, self.amplitude, fs
+        )
         return x + ring
 
 
@@ -573,6 +783,14 @@ class MainsInterference(Effect):
 
     bounds = {"frequency": (40.0, 70.0), "amplitude": (0.0, 10.0), "n_harmonics": (1, 20), "harmonic_decay": (0.0, 1.0)}
     integer_params = ("n_harmonics",)
+    frequency_params = ("frequency",)
+    log_params = ("amplitude",)
+    benchmark_ranges = {
+        "frequency": ((49.5, 50.5),) * 3,
+        "amplitude": ((0.05, 0.1), (0.2, 0.4), (0.8, 1.5)),
+        "n_harmonics": ((1, 5),) * 3,
+        "harmonic_decay": ((0.3, 0.7),) * 3,
+    }
 
     def __init__(self, frequency=50.0, amplitude=0.1, n_harmonics=3, harmonic_decay=0.5):
         self.frequency = frequency
@@ -623,6 +841,11 @@ class SensorBandLimit(Effect):
 
     bounds = {"cutoff": (0.01, 1.0), "clip_level": (0.01, 1.0), "bits": (2, 24), "filter_order": (1, 16)}
     integer_params = ("bits", "filter_order")
+    benchmark_ranges = {
+        "cutoff": ((0.5, 0.6), (0.3, 0.4), (0.15, 0.25)),
+        "clip_level": ((0.8, 0.95), (0.5, 0.7), (0.3, 0.45)),
+        "bits": ((14, 16), (10, 12), (6, 8)),
+    }
 
     def __init__(self, cutoff=0.8, clip_level=1.0, bits=16, filter_order=8):
         self.cutoff = cutoff
@@ -644,3 +867,184 @@ class SensorBandLimit(Effect):
         q = np.clip(np.rint((y + safe) / step), 0, n_levels - 1)
         y = q * step - safe
         return np.where(level > 0, y, 0.0)
+
+
+@register_effect
+class ToothProfileErrors(Effect):
+    """Random per-tooth manufacturing errors of the input gear (post-processing approximation).
+
+    Each of the z1 teeth of the input gear (``meta['z1']``, else
+    ``mesh_hz / speed_hz`` rounded) gets an amplitude error ``a_j`` and a
+    timing (spacing) error ``tau_j`` in rad of mesh phase, drawn once per call
+    (one gear: all signals with the same z1 share the errors).  Each set of z1
+    errors is centred and scaled to an RMS of exactly ``amplitude_rms`` and
+    ``spacing_rms``; amplitude errors below -0.9 are then raised to -0.9 (a
+    tooth keeps at least 10 % of its amplitude, which matters only near the
+    upper bound of ``amplitude_rms``).  Tooth ``j`` meshes over the tooth
+    coordinate ``u = theta * z1 / (2 pi)`` in ``[j, j + 1)``, with ``theta`` the
+    input-shaft angle; its errors sit at the centre ``u = j + 1/2`` and are
+    interpolated between neighbouring tooth centres by a raised cosine
+    (smooth, periodic over one revolution, never beyond the two teeth's
+    values), giving ``a(theta)`` and ``tau(theta)``.  The output is
+
+    ``y(t) = (1 + a(theta(t))) * x(t + tau(theta(t)) / (2 pi z1 f_shaft))``
+
+    with ``f_shaft`` the mean shaft speed of the signal in Hz, so the mesh
+    component is amplitude-modulated by ``a`` and its phase shifted by ``tau``
+    (harmonic h of the mesh by ``h tau``).  ``a`` and ``tau`` are
+    once-per-revolution patterns with energy at the shaft orders k = 1 .. z1,
+    so the mesh harmonics get sidebands at every shaft order (not only 1 and 2,
+    as with :class:`ShaftModulation`).  For small errors the sidebands around
+    the mesh fundamental carry about ``0.75 * (amplitude_rms**2 + spacing_rms**2)``
+    of its power (the raised-cosine patterns keep on average 3/4 of the mean
+    square of the tooth errors) and the signal RMS is unchanged to first order
+    (``a`` averages to exactly zero over a revolution).
+
+    This only approximates profile errors on a finished signal: the exact
+    version changes the transmission error inside the mesh, see the
+    ``relief`` option and the fault options of
+    :func:`pipeline.simulate.generate_batch`.
+
+    Parameters
+    ----------
+    amplitude_rms : float, default=0.05
+        RMS of the relative amplitude errors of the teeth.
+    spacing_rms : float, default=0.05
+        RMS of the timing (spacing) errors of the teeth, in rad of mesh phase
+        (2 pi is one tooth pitch).
+    """
+
+    bounds = {"amplitude_rms": (0.0, 0.5), "spacing_rms": (0.0, 1.0)}
+    benchmark_ranges = {
+        "amplitude_rms": ((0.02, 0.05), (0.08, 0.15), (0.2, 0.3)),
+        "spacing_rms": ((0.01, 0.03), (0.05, 0.1), (0.15, 0.25)),
+    }
+
+    def __init__(self, amplitude_rms=0.05, spacing_rms=0.05):
+        self.amplitude_rms = amplitude_rms
+        self.spacing_rms = spacing_rms
+
+    @staticmethod
+    def _errors(rng, z1, rms):
+        """z1 per-tooth errors, centred and scaled to an RMS of ``rms``."""
+        e = rng.standard_normal(z1)
+        e -= e.mean()
+        return e * (rms / np.sqrt(np.mean(e * e)))
+
+    @staticmethod
+    def _interpolate(values, u):
+        """Raised-cosine periodic interpolation of ``values`` (at u = j + 1/2) at tooth coordinates ``u``."""
+        z1 = len(values)
+        s = u - 0.5
+        j = np.floor(s)
+        w = (1 - np.cos(np.pi * (s - j))) / 2
+        j = np.mod(j.astype(np.int64), z1)
+        return values[j] * (1 - w) + values[np.mod(j + 1, z1)] * w
+
+    def _apply(self, x, batch, rng):
+        name = type(self).__name__
+        theta, speed = _shaft_angle(batch, name)
+        z = _tooth_count(batch, name)
+        fs = float(batch.fs)
+        n = x.shape[-1]
+        a = np.zeros(theta.shape)
+        tau = np.zeros(theta.shape)
+        for z1 in np.unique(z):
+            amp_err = np.maximum(self._errors(rng, int(z1), self.amplitude_rms), -0.9)
+            time_err = self._errors(rng, int(z1), self.spacing_rms)
+            rows = z == z1
+            u = theta[rows] * z1 / (2 * np.pi)
+            a[rows] = self._interpolate(amp_err, u)
+            tau[rows] = self._interpolate(time_err, u)
+        out = x
+        if self.spacing_rms > 0:
+            pos = np.arange(n) + tau / (2 * np.pi * z[:, None] * speed[:, None]) * fs
+            if np.any(np.diff(pos, axis=1) <= 0.05):
+                raise ParameterError(
+                    f"{name}: spacing_rms={self.spacing_rms:g} rad makes the timing errors change faster "
+                    "than the teeth turn (time would run backwards); lower spacing_rms."
+                )
+            out = _cubic_resample(x, pos)
+        if self.amplitude_rms > 0:
+            out = out * _per_signal(1 + a, x)
+        return out
+
+
+@register_effect
+class BacklashRattle(Effect):
+    """Backlash / tooth separation at light load: rattle impacts at tooth engagement (approximation).
+
+    Impacts fall at the tooth engagements, shaft angles ``2 pi k / z1`` (z1 from
+    ``meta['z1']``, else ``mesh_hz / speed_hz`` rounded), each with probability
+    ``rate``, a random slip of ``jitter`` times the tooth spacing and a
+    lognormal strength (``exp(N(0, amplitude_spread**2))``), drawn per signal.
+    Each impact rings as a damped sinusoid at ``resonance_hz`` (as in
+    :class:`BearingTone`) and the rattle component is scaled to an RMS of
+    ``amplitude * rms(x)`` per signal, so ``rate`` changes how the energy is
+    spread over the engagements, not its total.  Its envelope spectrum peaks at
+    the mesh order z1 (times the shaft speed) and its harmonics.
+
+    This only approximates backlash on a finished signal: the exact version
+    (contact loss in the mesh, with its nonlinear dynamics) is the ``backlash``
+    option of :func:`pipeline.simulate.generate_batch`.
+
+    Parameters
+    ----------
+    amplitude : float, default=0.3
+        RMS of the rattle component relative to the signal RMS.
+    rate : float, default=0.5
+        Probability that a given tooth engagement rattles.
+    amplitude_spread : float, default=0.5
+        Standard deviation of the log impact strength (0: all impacts equal).
+    resonance_hz : float, default=3000.0
+        Frequency in Hz of the resonance the impacts excite (below fs/2).
+    damping : float, default=0.05
+        Damping ratio of that resonance.
+    jitter : float, default=0.02
+        Standard deviation of the impact slip, as a fraction of the tooth spacing.
+    """
+
+    bounds = {
+        "amplitude": (0.0, 10.0),
+        "rate": (0.01, 1.0),
+        "amplitude_spread": (0.0, 2.0),
+        "resonance_hz": (10.0, 1e5),
+        "damping": (0.005, 0.3),
+        "jitter": (0.0, 0.2),
+    }
+    frequency_params = ("resonance_hz",)
+    log_params = ("amplitude",)
+    benchmark_ranges = {
+        "amplitude": ((0.1, 0.2), (0.3, 0.5), (0.8, 1.2)),
+        "rate": ((0.2, 1.0),) * 3,
+        "amplitude_spread": ((0.3, 0.8),) * 3,
+        "resonance_hz": ((2000.0, 5000.0),) * 3,
+        "damping": ((0.03, 0.08),) * 3,
+    }
+
+    def __init__(self, amplitude=0.3, rate=0.5, amplitude_spread=0.5, resonance_hz=3000.0, damping=0.05,
+                 jitter=0.02):
+        self.amplitude = amplitude
+        self.rate = rate
+        self.amplitude_spread = amplitude_spread
+        self.resonance_hz = resonance_hz
+        self.damping = damping
+        self.jitter = jitter
+
+    def _apply(self, x, batch, rng):
+        name = type(self).__name__
+        theta, _ = _shaft_angle(batch, name)
+        z = _tooth_count(batch, name)
+        fs = float(batch.fs)
+        _check_below_nyquist(name, "resonance_hz", self.resonance_hz, fs)
+        n_sig = theta.shape[0]
+        spacing = 2 * np.pi / z[:, None]
+        n_imp = int(np.ceil((theta[:, -1] / spacing[:, 0]).max())) + 2
+        strength = rng.lognormal(0.0, self.amplitude_spread, size=(n_sig, n_imp))
+        rattles = rng.random((n_sig, n_imp)) < self.rate
+        slip = rng.standard_normal((n_sig, n_imp)) * self.jitter * spacing
+        angles = spacing * np.arange(n_imp)[None, :] + slip
+        ring = _impact_ringing(
+            x, theta, angles, strength * rattles, self.resonance_hz, self.damping, self.amplitude, fs
+        )
+        return x + ring

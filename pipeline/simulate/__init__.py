@@ -21,6 +21,7 @@ from ._mesh_stiffness import (
     tooth_pair_stiffness,
 )
 from ._profiles import Constant, Ramp, SineRipple, Tabulated, profile_from_dict
+from ._twin import simulate_gfd_twin
 
 __all__ = [
     "GearPair",
@@ -54,4 +55,5 @@ __all__ = [
     "load_config",
     "generate_batch",
     "generate_dataset",
+    "simulate_gfd_twin",
 ]

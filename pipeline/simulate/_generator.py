@@ -159,7 +159,6 @@ def generate_batch(config=None, *, progress=True):
     progress : bool, default=True
         Show a progress bar over batches.
     """
-    from tqdm.auto import tqdm
 
     config = validate_config(default_config() if config is None else config)
     pair = GearPair.from_dict(config["pair"])
@@ -168,25 +167,8 @@ def generate_batch(config=None, *, progress=True):
     config["pair"], config["drive"] = pair.to_dict(), drive.to_dict()
     items = _cases(config, pair)
     cases = [c for c, _ in items]
-    fs, n_samples = float(config["fs"]), int(config["n_samples"])
-    # one step size for the whole dataset, so batching never changes a signal
-    omega = highest_natural_frequency(pair, cases, model=config["model"], drive=drive)
-    substeps = required_substeps(omega, fs * config["oversample"])
-    acc = np.empty((len(cases), n_samples), np.float32)
-    speed = np.empty((len(cases), n_samples), np.float32)
-    tach = []
-    size = config["batch_size"]
-    starts = range(0, len(cases), size)
-    for start in tqdm(starts, desc="simulate", unit="batch", disable=not progress):
-        part = cases[start:start + size]
-        res = simulate_gear_vibration(
-            pair, part, fs=fs, n_samples=n_samples, model=config["model"], drive=drive,
-            damping=config["damping"], backlash=config["backlash"], sensor=config["sensor"],
-            warmup=config["warmup"], substeps=substeps, oversample=config["oversample"],
-        )
-        acc[start:start + len(part)] = res.acceleration
-        speed[start:start + len(part)] = res.speed_hz
-        tach.extend(res.tach)
+    fs = float(config["fs"])
+    acc, speed, tach, substeps = simulate_cases(pair, drive, cases, config, progress=progress)
     meta = pd.DataFrame([row for _, row in items])
     units = {"signals": "m/s^2", "load": "N m (output torque)", "speed": "Hz (input shaft)",
              "severity_value": {ft: _UNITS[ft] for ft in config["fault_types"]}}
@@ -200,6 +182,35 @@ def generate_batch(config=None, *, progress=True):
         units=units,
         info={"kind": "simulated", "generator": config, "substeps": substeps, "gearpipe_version": __version__},
     )
+
+
+def simulate_cases(pair, drive, cases, config, *, progress=False, desc="simulate"):
+    """Simulate ``cases`` with the solver settings of a validated ``config``, in batches.
+
+    Returns ``(acceleration, speed, tach, substeps)``: float32 arrays of shape
+    (n_cases, n_samples), the list of tach-pulse arrays and the RK4 substeps.
+    One step size serves the whole list, so batching never changes a signal.
+    """
+    from tqdm.auto import tqdm
+
+    fs, n_samples = float(config["fs"]), int(config["n_samples"])
+    omega = highest_natural_frequency(pair, cases, model=config["model"], drive=drive)
+    substeps = required_substeps(omega, fs * config["oversample"])
+    acc = np.empty((len(cases), n_samples), np.float32)
+    speed = np.empty((len(cases), n_samples), np.float32)
+    tach = []
+    size = config["batch_size"]
+    for start in tqdm(range(0, len(cases), size), desc=desc, unit="batch", disable=not progress):
+        part = cases[start:start + size]
+        res = simulate_gear_vibration(
+            pair, part, fs=fs, n_samples=n_samples, model=config["model"], drive=drive,
+            damping=config["damping"], backlash=config["backlash"], sensor=config["sensor"],
+            warmup=config["warmup"], substeps=substeps, oversample=config["oversample"],
+        )
+        acc[start:start + len(part)] = res.acceleration
+        speed[start:start + len(part)] = res.speed_hz
+        tach.extend(res.tach)
+    return acc, speed, tach, substeps
 
 
 def generate_dataset(out, config=None, *, overwrite=False, progress=True):

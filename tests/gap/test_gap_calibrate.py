@@ -105,9 +105,9 @@ def test_calibrated_params_within_bounds(diagnosis, loo):
         for name, params in zip(table["effect"], table["params"]):
             for key, (low, high) in getattr(gap, name).bounds.items():
                 assert low <= params[key] <= high, (name, key, params[key])
-    # the fixed integer parameters keep their values
+    # integer parameters are fitted as integers
     sbl = loo["ranking"].set_index("effect").loc["SensorBandLimit", "params"]
-    assert sbl["bits"] == 16 and sbl["filter_order"] == 8
+    assert isinstance(sbl["bits"], int) and isinstance(sbl["filter_order"], int)
 
 
 def test_input_effect_is_not_modified(sim, real):
@@ -127,8 +127,8 @@ def test_errors(sim, real):
         rank_effects([AdditiveNoise(), AdditiveNoise()], sim, real, feature_fn=cheap_features)
     with pytest.raises(ParameterError, match="Allowed values are 'mmd' and 'auc'"):
         gap_score(real, real, measure="mdd")
-    with pytest.raises(ParameterError, match="integer parameter"):
-        calibrate_effect(SensorBandLimit(), sim, real, feature_fn=cheap_features, params=["bits"])
+    with pytest.raises(ParameterError, match="'params'"):
+        calibrate_effect(SensorBandLimit(), sim, real, feature_fn=cheap_features, params=["bitz"])
     with pytest.raises(TypeError, match="feature_fn"):
         calibrate_effect(AdditiveNoise(), sim, real, feature_fn=None)
     with pytest.raises(ParameterError, match="at least 1"):

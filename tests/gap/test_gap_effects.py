@@ -19,6 +19,7 @@ from pipeline.gap import (
     TransmissionPath,
     register_effect,
 )
+from pipeline.gap._effects import BacklashRattle, ToothProfileErrors
 from pipeline.io import REQUIRED_META, SignalBatch
 
 FS = 20480.0
@@ -242,7 +243,7 @@ ALL_EFFECTS = sorted(EFFECTS)
 def test_registry_lists_the_library():
     assert set(ALL_EFFECTS) >= {
         "TransmissionPath", "AdditiveNoise", "SpeedFluctuation", "ShaftModulation",
-        "BearingTone", "MainsInterference", "SensorBandLimit",
+        "BearingTone", "MainsInterference", "SensorBandLimit", "ToothProfileErrors", "BacklashRattle",
     }
     for name, cls in EFFECTS.items():
         assert issubclass(cls, Effect) and cls.__name__ == name
@@ -289,7 +290,10 @@ def test_deterministic_and_input_untouched(mesh_batch, name):
     assert a.info["effects"] == [{"name": name, "params": cls().get_params()}]
 
 
-@pytest.mark.parametrize("name", ["AdditiveNoise", "SpeedFluctuation", "BearingTone", "MainsInterference"])
+@pytest.mark.parametrize(
+    "name",
+    ["AdditiveNoise", "SpeedFluctuation", "BearingTone", "MainsInterference", "ToothProfileErrors", "BacklashRattle"],
+)
 def test_random_effects_change_with_the_seed(mesh_batch, name):
     a = EFFECTS[name]().apply(mesh_batch, random_state=1)
     b = EFFECTS[name]().apply(mesh_batch, random_state=2)
@@ -338,6 +342,11 @@ def test_get_set_params_and_clone(name):
         (SensorBandLimit, "cutoff", 1.5),
         (SensorBandLimit, "clip_level", 0.0),
         (SensorBandLimit, "bits", 40),
+        (ToothProfileErrors, "amplitude_rms", 0.6),
+        (ToothProfileErrors, "spacing_rms", -0.1),
+        (BacklashRattle, "rate", 0.0),
+        (BacklashRattle, "rate", 1.5),
+        (BacklashRattle, "amplitude_spread", 3.0),
     ],
 )
 def test_bounds_violation_names_parameter(mesh_batch, cls, param, value):
@@ -404,3 +413,265 @@ def test_effect_record_survives_dataset_round_trip(noise_batch, tmp_path):
         {"name": "TransmissionPath",
          "params": {"frequency": [1000.0, 2000.0], "damping": 0.05, "gain": 2.0, "direct_gain": 1.0}}
     ]
+
+
+# ------------------------------------------------------------------ in-mesh approximations
+def _with_meta(batch, **columns):
+    meta = batch.meta.copy()
+    for key, value in columns.items():
+        meta[key] = value
+    return SignalBatch(signals=batch.signals, fs=batch.fs, meta=meta, speed=batch.speed, tach=batch.tach,
+                       channels=list(batch.channels))
+
+
+@pytest.fixture(scope="module")
+def tone_batch(t):
+    """Two signals: a pure mesh tone at z1 = 20 of a 30 Hz shaft."""
+    return make_batch(np.tile(np.cos(2 * np.pi * MESH * t), (2, 1)))
+
+
+def _sideband_power(x, mesh=MESH, shaft=SHAFT, z1=Z1):
+    """Power of the sidebands at +-k shaft orders (k = 1 .. z1-1) around the mesh line, relative to it, per k."""
+    amp = _amp(x).mean(0)
+    m, k = int(mesh), np.arange(1, z1) * int(shaft)
+    return (amp[m - k] ** 2 + amp[m + k] ** 2) / amp[m] ** 2
+
+
+def test_tooth_profile_errors_sidebands_at_all_shaft_orders(tone_batch):
+    x = tone_batch.signals.astype(float)
+    amp_in = _amp(x).mean(0)
+    assert np.all(amp_in[(np.arange(len(amp_in)) != int(MESH))] < 1e-5)  # a clean line to start from
+    powers = {}
+    for a_rms in (0.02, 0.05, 0.1):
+        out = ToothProfileErrors(amplitude_rms=a_rms, spacing_rms=0.0).apply(tone_batch, random_state=4)
+        sb = _sideband_power(out.signals.astype(float))
+        powers[a_rms] = sb.sum()
+        # AM by the per-tooth pattern: sidebands at (almost) every shaft order, not only 1 and 2 ...
+        assert np.sum(sb[:10] > (1e-2 * a_rms) ** 2) >= 9
+        # ... carrying ~3/4 of the mean square of the tooth errors (raised-cosine interpolation)
+        assert 0.6 < powers[a_rms] / a_rms**2 < 0.9
+    # power grows as amplitude_rms**2 (the same seed draws the same, rescaled errors)
+    assert powers[0.05] / powers[0.02] == pytest.approx(6.25, rel=0.02)
+    assert powers[0.1] / powers[0.05] == pytest.approx(4.0, rel=0.02)
+    # timing errors alone: phase modulation with the same sideband pattern, power ~ 0.75 spacing_rms**2
+    out = ToothProfileErrors(amplitude_rms=0.0, spacing_rms=0.05).apply(tone_batch, random_state=4)
+    sb = _sideband_power(out.signals.astype(float))
+    assert 0.6 < sb.sum() / 0.05**2 < 0.9
+    assert np.sum(sb[:10] > (1e-2 * 0.05) ** 2) >= 9
+    # nothing off the shaft-order grid: the pattern repeats exactly once per revolution
+    amp = _amp(out.signals.astype(float)).mean(0)
+    assert np.all(amp[np.arange(len(amp)) % int(SHAFT) != 0] < 1e-4)
+    # ShaftModulation, for contrast, leaves orders 3 .. z1-1 empty
+    sm = _sideband_power(ShaftModulation(am1=0.1, am2=0.1).apply(tone_batch).signals.astype(float))
+    assert np.all(sm[2:] < 1e-8)
+
+
+def test_tooth_profile_errors_keep_rms_for_small_errors(tone_batch):
+    x = tone_batch.signals.astype(float)
+    out = ToothProfileErrors(amplitude_rms=0.05, spacing_rms=0.05).apply(tone_batch, random_state=0)
+    ratio = np.sqrt(np.mean(out.signals.astype(float) ** 2, -1) / np.mean(x**2, -1))
+    np.testing.assert_allclose(ratio, 1.0, atol=5e-3)
+    assert not np.allclose(out.signals, tone_batch.signals, atol=1e-2)
+
+
+def test_tooth_profile_errors_one_gear_for_the_batch(t):
+    """Signals at different speeds see the same per-tooth errors along the shaft angle."""
+    speeds = np.array([30.0, 24.0])
+    x = np.cos(2 * np.pi * Z1 * speeds[:, None] * t)
+    batch = _with_meta(make_batch(x), speed_hz=speeds, mesh_hz=Z1 * speeds)
+    a_rms = 0.1
+
+    def tooth_values(seed):
+        out = ToothProfileErrors(amplitude_rms=a_rms, spacing_rms=0.0).apply(batch, random_state=seed)
+        env = np.abs(signal.hilbert(out.signals.astype(float), axis=-1))
+        vals = []
+        for i, f in enumerate(speeds):
+            revs = np.arange(2, int(f) - 2)[:, None]
+            centres = (revs + (np.arange(Z1) + 0.5) / Z1) / f  # s, tooth centres of revolutions 2 .. f-3
+            vals.append(np.interp(centres, t, env[i]).mean(0) - 1.0)  # 1 + a_j at tooth j
+        return np.array(vals)
+
+    a = tooth_values(3)
+    np.testing.assert_allclose(a[0], a[1], atol=2e-3)  # the same gear in both signals
+    assert np.sqrt(np.mean(a[0] ** 2)) == pytest.approx(a_rms, rel=0.02)  # exact RMS over the z1 teeth
+    assert abs(a[0].mean()) < 2e-3
+    np.testing.assert_allclose(tooth_values(3), a)  # same seed, same errors
+    assert abs(np.corrcoef(a[0], tooth_values(4)[0])[0, 1]) < 0.9  # another seed, another gear
+
+
+def test_tooth_profile_errors_zero_is_identity_and_z1_source(mesh_batch, tone_batch):
+    out = ToothProfileErrors(amplitude_rms=0.0, spacing_rms=0.0).apply(mesh_batch, random_state=0)
+    np.testing.assert_array_equal(out.signals, mesh_batch.signals)
+    # z1 from meta['z1'] takes precedence over mesh_hz / speed_hz
+    with_z1 = _with_meta(tone_batch, z1=Z1, mesh_hz=np.nan)
+    a = ToothProfileErrors().apply(with_z1, random_state=1)
+    b = ToothProfileErrors().apply(tone_batch, random_state=1)
+    np.testing.assert_array_equal(a.signals, b.signals)
+    with pytest.raises(ParameterError, match="ToothProfileErrors needs the number of teeth z1"):
+        ToothProfileErrors().apply(_with_meta(tone_batch, mesh_hz=np.nan))
+    with pytest.raises(ParameterError, match="number of teeth z1"):
+        BacklashRattle().apply(_with_meta(tone_batch, z1=1))
+    with pytest.raises(ParameterError, match="fs=None"):
+        ToothProfileErrors().apply(make_batch(tone_batch.signals, fs=None))
+
+
+def test_backlash_rattle_envelope_at_mesh_order_and_rms(mesh_batch):
+    out = BacklashRattle(amplitude=0.5, rate=0.7, resonance_hz=4000.0, damping=0.05, jitter=0.01).apply(
+        mesh_batch, random_state=2
+    )
+    sos = signal.butter(4, [3000, 5000], btype="band", fs=FS, output="sos")
+    band = signal.sosfiltfilt(sos, out.signals.astype(float), axis=-1)
+    env = np.abs(signal.hilbert(band, axis=-1))
+    env -= env.mean(-1, keepdims=True)
+    amp = _amp(env).mean(0)
+    freqs = np.fft.rfftfreq(N, 1 / FS)
+    sel = (freqs > 20) & (freqs < 1000)
+    assert freqs[sel][np.argmax(amp[sel])] / SHAFT == pytest.approx(Z1, abs=0.05)
+    assert amp[sel].max() > 10 * np.median(amp[sel])
+    added = out.signals.astype(float) - mesh_batch.signals
+    ratio = np.sqrt(np.mean(added**2, -1) / np.mean(mesh_batch.signals.astype(float) ** 2, -1))
+    np.testing.assert_allclose(ratio, 0.5, rtol=1e-3)
+    with pytest.raises(ParameterError, match="BacklashRattle: 'resonance_hz' must lie below the Nyquist"):
+        BacklashRattle(resonance_hz=12000.0).apply(mesh_batch)
+    with pytest.raises(ParameterError, match="fs=None"):
+        BacklashRattle().apply(make_batch(mesh_batch.signals, fs=None))
+
+
+@pytest.mark.parametrize("rate", [1.0, 0.3])
+def test_backlash_rattle_rate_is_the_fraction_of_rattling_engagements(mesh_batch, rate):
+    # equal impacts, no jitter, short ringing (2.7 samples time constant) against a 34-sample tooth period
+    effect = BacklashRattle(amplitude=0.5, rate=rate, amplitude_spread=0.0, resonance_hz=4000.0, damping=0.3,
+                            jitter=0.0)
+    out = effect.apply(mesh_batch, random_state=5)
+    added = np.abs(out.signals.astype(float) - mesh_batch.signals)
+    starts = np.rint(np.arange(Z1 * int(SHAFT)) * FS / MESH).astype(int)  # engagements at 2 pi k / z1
+    peaks = np.stack([added[:, s : s + 15].max(-1) for s in starts], axis=1)
+    hit = peaks > 0.5 * peaks.max(-1, keepdims=True)
+    np.testing.assert_allclose(hit.mean(-1), rate, atol=0.06)
+    gaps = np.stack([added[:, s + 20 : s + 30].max(-1) for s in starts], axis=1)
+    assert np.all(gaps < 0.02 * peaks.max(-1, keepdims=True))  # nothing between engagements
+
+
+# ------------------------------------------------------------------ benchmark draws
+FS_BENCH = (20480.0, 12900.0)
+
+
+@pytest.fixture(scope="module")
+def sim_batches():
+    from pipeline.simulate import default_config, generate_batch
+
+    batches = {}
+    for fs in FS_BENCH:
+        cfg = default_config()
+        cfg.update(fs=fs, n_samples=1024, speeds=[30.0], loads=[30.0], repetitions=2, severities=[0.0, 0.5],
+                   model="1dof", warmup=0.005)
+        batches[fs] = generate_batch(cfg, progress=False)
+    return batches
+
+
+def _log_psd_distance(y, x, fs):
+    """Mean absolute change of the Welch PSD in dB (floor at -60 dB of the input's peak)."""
+    _, px = signal.welch(x, fs, nperseg=256)
+    _, py = signal.welch(y, fs, nperseg=256)
+    floor = 1e-6 * px.max()
+    return float(np.mean(np.abs(10 * np.log10((py + floor) / (px + floor)))))
+
+
+EXPECTED_FREQUENCY_PARAMS = {
+    "TransmissionPath": ("frequency",),
+    "BearingTone": ("resonance_hz",),
+    "BacklashRattle": ("resonance_hz",),
+    "MainsInterference": ("frequency",),
+    "SpeedFluctuation": ("ripple_hz",),
+}
+
+
+@pytest.mark.parametrize("name", ALL_EFFECTS)
+def test_benchmark_ranges_and_frequency_params_declared(name):
+    cls = EFFECTS[name]
+    assert cls.frequency_params == EXPECTED_FREQUENCY_PARAMS.get(name, ())
+    assert cls.benchmark_ranges and set(cls.benchmark_ranges) <= set(cls.bounds)
+    for key, ranges in cls.benchmark_ranges.items():
+        assert len(ranges) == 3
+        low_b, high_b = cls.bounds[key]
+        for low, high in ranges:
+            assert low_b <= low <= high <= high_b
+            if key in cls.frequency_params:
+                assert high < 0.45 * min(FS_BENCH)  # valid for every benchmark sampling rate
+
+
+@pytest.mark.parametrize("name", ALL_EFFECTS)
+@pytest.mark.parametrize("strength", [1, 2, 3])
+def test_random_instance_is_valid_and_applies(sim_batches, name, strength):
+    cls = EFFECTS[name]
+    effect = cls.random_instance(strength, random_state=strength)
+    assert type(effect) is cls
+    defaults = cls().get_params()
+    for key, value in effect.get_params().items():
+        if key in cls.benchmark_ranges:
+            low, high = cls.benchmark_ranges[key][strength - 1]
+            assert low <= value <= high
+            assert isinstance(value, int) if key in cls.integer_params else isinstance(value, float)
+        else:
+            assert value == defaults[key]
+    again = cls.random_instance(strength, random_state=strength)
+    assert again.get_params() == effect.get_params()
+    for batch in sim_batches.values():
+        out = effect.apply(batch, random_state=0)
+        assert out.signals.shape == batch.signals.shape and np.all(np.isfinite(out.signals))
+        assert not np.allclose(out.signals, batch.signals)
+
+
+@pytest.mark.parametrize("name", ALL_EFFECTS)
+def test_strong_changes_the_signal_more_than_weak(sim_batches, name):
+    cls = EFFECTS[name]
+    for fs, batch in sim_batches.items():
+        x = batch.signals.astype(float)
+        dist = {
+            s: np.mean([
+                _log_psd_distance(cls.random_instance(s, random_state=seed).apply(batch, random_state=seed)
+                                  .signals.astype(float), x, fs)
+                for seed in range(3)
+            ])
+            for s in (1, 2, 3)
+        }
+        assert dist[1] > 0.2, (fs, dist)  # weak is already visible (dB, averaged over the spectrum)
+        assert dist[1] < dist[2] < dist[3], (fs, dist)
+        assert dist[3] > 1.3 * dist[1], (fs, dist)
+
+
+@pytest.mark.parametrize("strength", [0, 4, -1, 2.0, True, "2", None])
+def test_random_instance_bad_strength(strength):
+    with pytest.raises(ParameterError, match=r"AdditiveNoise.random_instance: 'strength' must be 1 \(weak\), "
+                                             r"2 \(medium\) or 3 \(strong\), got"):
+        AdditiveNoise.random_instance(strength)
+
+
+def test_random_instance_without_ranges_and_registration_checks():
+    class Gain(Effect):
+        bounds = {"factor": (0.0, 10.0)}
+
+        def __init__(self, factor=2.0):
+            self.factor = factor
+
+        def _apply(self, x, batch, rng):
+            return self.factor * x
+
+    with pytest.raises(ParameterError, match="Gain.random_instance needs the class attribute 'benchmark_ranges'"):
+        Gain.random_instance(1)
+    Gain.benchmark_ranges = {"factor": ((1.0, 2.0), (3.0, 4.0), (5.0, 6.0))}
+    assert 5.0 <= Gain.random_instance(3, random_state=0).factor <= 6.0
+    bad = [
+        ({"factor": ((1.0, 2.0), (3.0, 4.0))}, "three \\(low, high\\) ranges"),
+        ({"factor": ((1.0, 2.0), (3.0, 4.0), (5.0, 20.0))}, "strength 3 is \\(5, 20\\).*bounds \\[0, 10\\]"),
+        ({"gain": ((1.0, 2.0),) * 3}, "names 'gain', which is not in bounds"),
+    ]
+    for ranges, message in bad:
+        Gain.benchmark_ranges = ranges
+        with pytest.raises(TypeError, match=message):
+            register_effect(Gain)
+    Gain.benchmark_ranges = {}
+    Gain.frequency_params = ("frequency",)
+    with pytest.raises(TypeError, match="frequency_params must be a tuple of parameter names in bounds"):
+        register_effect(Gain)
+    assert "Gain" not in EFFECTS
