@@ -14,6 +14,7 @@ _COMMANDS = (
     "pipeline.cli._import",
     "pipeline.cli._features",
     "pipeline.cli._learn",
+    "pipeline.cli._gap",
 )
 
 

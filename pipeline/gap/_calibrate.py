@@ -39,6 +39,13 @@ lowers the kurtosis much as noise does) removed about a third of the gap with a
 lower bound of 0.14-0.21, so the diagnosis named a wrong effect for some seeds,
 while the true effect, once calibrated, removes 0.75-0.97 (lower bound >= 0.6).
 0.5 sits between partial mimics and the issue's 70 % shrinkage target.
+
+An effect must also open **no new gap** (:func:`new_gaps`): on no feature may
+its calibrated simulation lie twice, and one standard deviation, farther from
+the recording than the plain simulation does.  A partial mimic typically pays
+for what it fixes with a part it breaks (a rattle that imitates noise in the
+floor bands raises the crest factor; clipping that imitates it raises the
+kurtosis), while the cause of a gap closes it without moving matched parts.
 """
 from __future__ import annotations
 
@@ -51,6 +58,7 @@ import pandas as pd
 from scipy import optimize
 from scipy.spatial.distance import cdist, pdist
 from scipy.stats import qmc
+from sklearn.base import clone
 
 from .._validation import (
     ParameterError,
@@ -65,9 +73,11 @@ from ._space import param_space, to_params
 
 __all__ = ["Calibration", "calibrate_effect", "diagnose_effects", "gap_score", "rank_effects"]
 
-_MEASURES = ("mmd", "auc")
+_MEASURES = ("mmd", "auc", "wasserstein")
+_REPORTED = ("mmd", "auc")  # the issue's two measures, reported for every calibration
 _BANDWIDTH_SCALES = (0.5, 1.0, 2.0, 4.0)
 _MIN_STD = 1e-12
+_NEW_GAP_RATIO, _NEW_GAP_UNITS = 2.0, 1.0  # see new_gaps
 _COMPRESS = 2.0  # standard scores above about this are compressed (asinh) in the MMD
 _INIT_FRACTION = 0.3  # share of the budget spent on the space-filling start
 _SIMPLEX_SIDE = 0.15  # initial Nelder-Mead simplex side, in the unit box
@@ -174,12 +184,39 @@ def _compress(Z):
     return _COMPRESS * np.arcsinh(Z / _COMPRESS)
 
 
+def _column_wasserstein(Zs, Zr):
+    """1-D Wasserstein distance of every column, from quantiles on one grid (vectorised)."""
+    m = max(len(Zs), len(Zr))
+    q = (np.arange(m) + 0.5) / m
+    return np.mean(np.abs(np.quantile(Zs, q, axis=0) - np.quantile(Zr, q, axis=0)), axis=0)
+
+
+def _mean_wasserstein(Zs, Zr):
+    return float(np.mean(_column_wasserstein(Zs, Zr)))
+
+
+def new_gaps(Xs0, Xs1, Xr, names=None):
+    """Features where an effect opens a gap the plain simulation did not have.
+
+    A feature counts when its Wasserstein distance to the recording (in
+    recorded standard deviations) after the effect exceeds both twice and one
+    unit more than before: a cause of the gap closes it, it does not move a
+    matched part of the features away.  Returns the column names (or indices).
+    """
+    w0 = _column_wasserstein(*_standardise(Xs0, Xr))
+    w1 = _column_wasserstein(*_standardise(Xs1, Xr))
+    idx = np.flatnonzero(w1 > np.maximum(_NEW_GAP_RATIO * w0, w0 + _NEW_GAP_UNITS))
+    return [names[i] if names is not None else int(i) for i in idx]
+
+
 def _score(Xs, Xr, measure, seed):
     """gap_score on validated tables (no checks)."""
     Zs, Zr = _standardise(Xs, Xr)
     if measure == "mmd":
         Zs, Zr = _compress(Zs), _compress(Zr)
         return _mmd_fixed(Zs, Zr, _real_bandwidth(Zr))
+    if measure == "wasserstein":
+        return _mean_wasserstein(_compress(Zs), _compress(Zr))
     cv = int(min(5, len(Zs), len(Zr)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
@@ -199,13 +236,19 @@ def gap_score(sim_features, real_features, *, measure="mmd", random_state=0):
         Simulated feature vectors.
     real_features : array-like of shape (n_real, n_features)
         Recorded feature vectors.
-    measure : {'mmd', 'auc'}, default='mmd'
+    measure : {'mmd', 'auc', 'wasserstein'}, default='mmd'
         ``'mmd'``: unbiased MMD² averaged over RBF kernels of bandwidths
         0.5, 1, 2 and 4 times the median pairwise distance of the recorded
         rows (fixed by the recording, so the score is comparable across
         candidate simulations; several scales keep a slope far from the
-        optimum).  ``'auc'``: cross-validated domain-classifier AUC minus 0.5
+        optimum), on standard scores compressed beyond about 2 by
+        ``2 asinh(z / 2)`` so that a feature hundreds of standard deviations
+        away does not leave every kernel at zero.  ``'auc'``:
+        cross-validated domain-classifier AUC minus 0.5
         (:func:`~pipeline.gap.domain_classifier_auc`, up to 5 folds).
+        ``'wasserstein'``: the mean over features of the 1-D Wasserstein
+        distance of the compressed standard scores (positive even for two
+        samples of one distribution).
     random_state : None, int or numpy.random.Generator, default=0
         Seed of the folds of ``'auc'``; unused by ``'mmd'``.
 
@@ -243,7 +286,6 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
 
     Returns (Calibration, calibrated effect, features after, seed of the measure, batch with the effect).
     """
-    from sklearn.base import clone
 
     name = type(effect).__name__
     effect = clone(effect)
@@ -355,7 +397,7 @@ def calibrate_effect(effect, sim_batch, real_features, *, feature_fn, measure="m
     feature_fn : callable
         ``feature_fn(batch) -> array-like of shape (n_signals, n_features)``,
         the same function that produced ``real_features``.
-    measure : {'mmd', 'auc'}, default='mmd'
+    measure : {'mmd', 'auc', 'wasserstein'}, default='mmd'
         Gap measure of :func:`gap_score`.
     budget : int, default=30
         Maximum number of objective evaluations (each applies the effect and
@@ -406,7 +448,7 @@ def _shrinkage(before, after):
 def _both_measures(Xs0, Xs1, Xr, seed):
     """MMD and domain AUC before and after, and the share of each removed."""
     out = {}
-    for m in _MEASURES:
+    for m in _REPORTED:
         before, after = _score(Xs0, Xr, m, seed), _score(Xs1, Xr, m, seed)
         shift = 0.5 if m == "auc" else 0.0  # report the AUC itself, not its excess over chance
         out.update({f"{m}_before": before + shift, f"{m}_after": after + shift,
@@ -415,7 +457,7 @@ def _both_measures(Xs0, Xs1, Xr, seed):
 
 
 def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd", budget=30, n_boot=100,
-                 min_shrinkage=0.5, alpha=0.05, random_state=0):
+                 min_shrinkage=0.5, alpha=0.05, refine=3, random_state=0):
     """Calibrate every candidate effect and rank them by how much of the gap they remove.
 
     Parameters
@@ -428,7 +470,7 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
         Recorded feature vectors.
     feature_fn : callable
         ``feature_fn(batch) -> array-like of shape (n_signals, n_features)``.
-    measure : {'mmd', 'auc'}, default='mmd'
+    measure : {'mmd', 'auc', 'wasserstein'}, default='mmd'
         Gap measure of :func:`gap_score`.
     budget : int, default=30
         Objective evaluations per effect.
@@ -439,9 +481,15 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
         exceeds this share of the gap.
     alpha : float, default=0.05
         The interval covers ``1 - alpha``.
+    refine : int, default=3
+        The candidates with the smallest gap after the first calibration are
+        calibrated a second time (another ``budget``, started from the first
+        optimum), the better fit kept: the verdict rests on them, and a
+        rough landscape (integer parameters, narrow resonances) often leaves
+        the first fit short of the optimum.
     random_state : None, int or numpy.random.Generator, default=0
         Seed; every effect gets its own child seed, so adding a candidate does
-        not change the others' results.
+        not change the others' first calibration.
 
     Returns
     -------
@@ -453,7 +501,11 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
         unbiased MMD² can fall below 0), ``shrinkage_low``,
         ``shrinkage_high`` (percentile bootstrap interval, rows of the
         recorded table and, paired, of the plain and calibrated simulated
-        tables resampled), ``significant``, ``n_evals``, and for both
+        tables resampled), ``significant`` (the lower end exceeds
+        ``min_shrinkage`` and the effect opens no new gap), ``n_evals``,
+        ``new_gaps`` (the features where the calibrated effect opens a gap
+        the plain simulation did not have, :func:`new_gaps`: a cause of the
+        gap closes it without moving matched features away), and for both
         measures whatever ``measure`` was calibrated on: ``mmd_before``,
         ``mmd_after``, ``shrinkage_mmd``, ``auc_before``, ``auc_after``
         (the cross-validated domain AUC itself) and ``shrinkage_auc`` (the
@@ -490,11 +542,13 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
     if dup:
         raise ParameterError(f"'effects' lists {dup} more than once; give each effect class once.")
     n_boot = ensure_int("n_boot", n_boot, minimum=1)
+    refine = ensure_int("refine", refine, minimum=0)
     min_shrinkage = check_range("min_shrinkage", min_shrinkage, 0.0, 1.0, high_inclusive=False)
+    feature_names = list(map(str, real_features.columns)) if isinstance(real_features, pd.DataFrame) else None
     Xr, Xs0, budget = _check_common(sim_batch, real_features, feature_fn, measure, budget, random_state)
     seeds = np.random.SeedSequence(int(np.random.default_rng(random_state).integers(2**63 - 1))).spawn(len(effects))
     d = Xr.shape[1]
-    rows = []
+    rows, fits = [], []
     for effect, ss in zip(effects, seeds):
         rng = np.random.default_rng(ss)
         try:
@@ -507,13 +561,26 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
             warnings.warn(f"{type(effect).__name__} was not calibrated: {err}", UserWarning, stacklevel=2)
             rows.append({"effect": type(effect).__name__, "params": effect.get_params(), "score_before": np.nan,
                          "score_after": np.nan, "shrinkage": np.nan, "shrinkage_low": np.nan,
-                         "shrinkage_high": np.nan, "significant": False, "n_evals": 0, "note": str(err)})
+                         "shrinkage_high": np.nan, "significant": False, "n_evals": 0, "new_gaps": [],
+                         "note": str(err)})
             continue
+        fits.append([effect, cal, Xs1, score_seed, rng])
+    # a second calibration, started from the first one's optimum, for the most promising candidates
+    for fit in sorted(fits, key=lambda f: f[1].score_after)[:refine]:
+        effect, cal, _, _, rng = fit
+        start = clone(effect).set_params(**cal.params)
+        cal2, _, Xs2, seed2, _ = _calibrate(start, sim_batch, Xr, Xs0, feature_fn, measure, budget, None, rng)
+        if cal2.score_after < cal.score_after:
+            fit[1:4] = [cal2._replace(n_evals=cal.n_evals + cal2.n_evals), Xs2, seed2]
+        else:
+            fit[1] = cal._replace(n_evals=cal.n_evals + cal2.n_evals)
+    for effect, cal, Xs1, score_seed, rng in fits:
 
         def ratio(S, R, _seed=score_seed):
             return _shrinkage(_score(S[:, :d], R, measure, _seed), _score(S[:, d:], R, measure, _seed))
 
         shrink = _shrinkage(cal.score_before, cal.score_after)
+        opened = new_gaps(Xs0, Xs1, Xr, feature_names)
         if np.isfinite(shrink):
             _, low, high = bootstrap_ci(
                 ratio, np.hstack([Xs0, Xs1]), Xr, n_boot=n_boot, alpha=alpha, random_state=rng
@@ -528,9 +595,10 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
             "shrinkage": shrink,
             "shrinkage_low": low,
             "shrinkage_high": high,
-            "significant": bool(np.isfinite(low) and low > min_shrinkage),
+            "significant": bool(np.isfinite(low) and low > min_shrinkage and not opened),
             "n_evals": cal.n_evals,
             **_both_measures(Xs0, Xs1, Xr, score_seed),
+            "new_gaps": opened,
             "note": "",
         })
     baseline = _score(Xs0, Xr, measure, 0)

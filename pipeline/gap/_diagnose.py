@@ -13,9 +13,10 @@
 4. every candidate effect calibrated and ranked
    (:func:`~pipeline.gap.rank_effects`);
 5. a greedy combination: the top effect, when it removes the gap
-   significantly, then each next candidate calibrated on top of the effects
-   already chosen and kept when it removes a significant share of what is
-   left, until the residual is no longer significant;
+   significantly and opens no new gap, then each next candidate calibrated
+   on top of the effects already chosen and kept when it removes a
+   significant share of what is left without opening a new gap, until the
+   residual is no longer significant;
 6. the residual gap and the localised parts that remain.
 
 When no single candidate removes the gap significantly the verdict is
@@ -36,6 +37,7 @@ from sklearn.base import clone
 from .._validation import ParameterError, check_option, check_range, ensure_int, validate_type
 from ._calibrate import (
     _MEASURES,
+    _REPORTED,
     _as_features,
     _calibrate,
     _check_seed,
@@ -43,6 +45,7 @@ from ._calibrate import (
     _score,
     _shrinkage,
     _standardise,
+    new_gaps,
     rank_effects,
 )
 from ._effects import EFFECTS
@@ -232,8 +235,8 @@ def _mmd_pvalue(Xs, Xr, n_permutations, rng):
 
 
 # ----------------------------------------------------------------------------- combination
-def _combine(ranking, by_name, sim_batch, Xs0, Xr, feature_fn, measure, budget, max_effects, max_candidates,
-             min_shrinkage, min_step_shrinkage, n_boot, alpha, rng):
+def _combine(ranking, by_name, sim_batch, Xs0, Xr, names, feature_fn, measure, budget, max_effects,
+             max_candidates, min_shrinkage, min_step_shrinkage, n_boot, alpha, rng):
     """Greedy forward combination; returns (steps table, chosen effects, batch with them, features)."""
     rows, chosen = [], []
     current, X_cur = sim_batch, Xs0
@@ -274,7 +277,8 @@ def _combine(ranking, by_name, sim_batch, Xs0, Xr, feature_fn, measure, budget, 
             else:
                 low = high = np.nan
         threshold = min_shrinkage if not chosen else min_step_shrinkage
-        accepted = bool(np.isfinite(low) and low > threshold)
+        opened = list(row["new_gaps"]) if not chosen else new_gaps(X_cur, X_new, Xr, names)
+        accepted = bool(np.isfinite(low) and low > threshold and not opened)
         if accepted:
             chosen.append(eff)
             current, X_cur = batch_new, X_new
@@ -284,7 +288,8 @@ def _combine(ranking, by_name, sim_batch, Xs0, Xr, feature_fn, measure, budget, 
                      "total_shrinkage": _shrinkage(baseline, _score(X_cur, Xr, measure, 0)),
                      "accepted": accepted,
                      "reason": (f"removes a significant share of the remaining gap (lower bound > {threshold:g})"
-                                if accepted else f"lower bound {low:.2f} <= {threshold:g}")})
+                                if accepted else f"opens new gaps in {opened}" if opened
+                                else f"lower bound {low:.2f} <= {threshold:g}")})
     return pd.DataFrame(rows, columns=_STEP_COLUMNS), chosen, current, X_cur
 
 
@@ -349,7 +354,7 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
     feature_fn : callable, optional
         ``batch -> feature table``; by default :func:`gap_features` with the
         simulation's mesh order.
-    measure : {'mmd', 'auc'}, default='mmd'
+    measure : {'mmd', 'auc', 'wasserstein'}, default='mmd'
         The gap measure the effects are calibrated on (both are reported).
     budget : int, default=30
         Objective evaluations per calibration.
@@ -393,6 +398,16 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
         different proportions, only one sampling rate known, an effect that
         cannot be applied to the simulation.
     """
+    from threadpoolctl import threadpool_limits
+
+    # hundreds of small fits (logistic regressions, kernels): one BLAS thread is several times faster
+    with threadpool_limits(1, user_api="blas"):
+        return _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n_boot, min_shrinkage,
+                             min_step_shrinkage, max_effects, max_candidates, alpha, label, condition, random_state)
+
+
+def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n_boot, min_shrinkage,
+                  min_step_shrinkage, max_effects, max_candidates, alpha, label, condition, random_state):
     from ..io import SignalBatch
 
     validate_type("sim_batch", sim_batch, SignalBatch)
@@ -427,9 +442,10 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
     spr_sim, spr_real = input_samples_per_rev(sim_batch), input_samples_per_rev(real_batch)
     n_revs = min(max_revs(sim_batch.n_samples, spr_sim), max_revs(real_batch.n_samples, spr_real))
     spr = max(16, int(_ANGLE_SHARE * min(spr_sim.min(), spr_real.min())))
+    feature_settings = None
     if feature_fn is None:
-        feature_fn = functools.partial(gap_features, z1=z1, samples_per_rev=spr, n_revs=n_revs,
-                                       **band_kw)
+        feature_settings = dict(z1=z1, samples_per_rev=spr, n_revs=n_revs, **band_kw)
+        feature_fn = functools.partial(gap_features, **feature_settings)
     elif not callable(feature_fn):
         raise TypeError(f"'feature_fn' must be a callable batch -> feature table, got {type(feature_fn).__name__}.")
     F_sim, F_real = _frame(feature_fn(sim_batch), "feature_fn(sim_batch)"), _frame(feature_fn(real_batch),
@@ -441,16 +457,16 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
     candidates = [cls() for cls in EFFECTS.values()] if effects is None else list(effects)
     candidates = [_resolve_effect(e, "effects") for e in candidates]
     by_name = {type(e).__name__: e for e in candidates}
-    ranking = rank_effects(candidates, sim_batch, Xr, feature_fn=feature_fn, measure=measure, budget=budget,
+    ranking = rank_effects(candidates, sim_batch, F_real, feature_fn=feature_fn, measure=measure, budget=budget,
                            n_boot=n_boot, min_shrinkage=min_shrinkage, alpha=alpha,
                            random_state=int(rng.integers(2**31 - 1)))
     combination, chosen, explained_batch, X_exp = _combine(
-        ranking, by_name, sim_batch, Xs0, Xr, feature_fn, measure, budget, max_effects, max_candidates,
+        ranking, by_name, sim_batch, Xs0, Xr, list(F_sim.columns), feature_fn, measure, budget, max_effects, max_candidates,
         min_shrinkage, min_step_shrinkage, n_boot, alpha, rng)
     F_exp = pd.DataFrame(X_exp, columns=F_sim.columns)
 
     rows = {}
-    for m in _MEASURES:
+    for m in _REPORTED:
         b = _measure_with_ci(Xs0, Xr, m, n_boot, alpha, rng)
         r = _measure_with_ci(X_exp, Xr, m, n_boot, alpha, rng) if chosen else b
         shift = 0.5 if m == "auc" else 0.0
@@ -488,7 +504,7 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
                     min_step_shrinkage=min_step_shrinkage, max_effects=max_effects, max_candidates=max_candidates,
                     alpha=alpha, label=label, condition=condition, random_state=random_state,
                     n_sim=int(sim_batch.n_signals), n_real=int(real_batch.n_signals), z1=z1, n_revs=n_revs,
-                    samples_per_rev=spr,
+                    samples_per_rev=spr, features=feature_settings,
                     candidates=list(by_name))
     verdict = " + ".join(type(e).__name__ for e in chosen) if chosen else "unexplained"
     return GapDiagnosis(

@@ -588,6 +588,7 @@ class SpeedFluctuation(Effect):
 
     bounds = {"ripple_amplitude": (0.0, 0.3), "ripple_hz": (0.0, 1000.0), "walk_std": (0.0, 0.2)}
     frequency_params = ("ripple_hz",)
+    log_params = ("ripple_hz",)
     benchmark_ranges = {
         "ripple_amplitude": ((0.01, 0.02), (0.03, 0.05), (0.07, 0.1)),
         "ripple_hz": ((5.0, 40.0),) * 3,

@@ -125,7 +125,7 @@ def test_errors(sim, real):
         calibrate_effect(AdditiveNoise(), sim, real[:, :5], feature_fn=cheap_features)
     with pytest.raises(ParameterError, match="more than once"):
         rank_effects([AdditiveNoise(), AdditiveNoise()], sim, real, feature_fn=cheap_features)
-    with pytest.raises(ParameterError, match="Allowed values are 'mmd' and 'auc'"):
+    with pytest.raises(ParameterError, match="Allowed values are 'mmd', 'auc' and 'wasserstein'"):
         gap_score(real, real, measure="mdd")
     with pytest.raises(ParameterError, match="'params'"):
         calibrate_effect(SensorBandLimit(), sim, real, feature_fn=cheap_features, params=["bitz"])

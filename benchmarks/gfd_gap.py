@@ -1,0 +1,121 @@
+"""The sim-to-real gap of the GFD gearbox: its simulated 32:80 twin against the recordings, in orders.
+
+Usage::
+
+    python benchmarks/gfd_gap.py                       # a1, all loads, report in runs/gfd_gap
+    python benchmarks/gfd_gap.py --out /tmp/gfd_gap --budget 40 --repetitions 3
+
+What it does:
+
+* reads GFD channel ``a1`` with the sampling rate unknown, in 4300-sample
+  windows (about 10 input revolutions), and simulates the twin
+  (:func:`pipeline.simulate.simulate_gfd_twin`) at the same loads;
+* runs :func:`pipeline.gap.diagnose_gap` with the whole effect library on the
+  **calibration loads** (0-40 %) and writes its report;
+* trains a severity classifier (logistic regression on the level-free gap
+  features, standardised on the training side) on the plain twin and on the
+  twin with the diagnosis's effects (or, when it is unexplained, the effects an
+  exploratory greedy combination keeps when no significance is demanded:
+  ``min_shrinkage=0``, ``min_step_shrinkage=0``), all loads, and tests both on the recordings of the
+  **held-out loads** (50-90 %), which the calibration never saw.
+
+The recorded data stay in ``../shared/data/gfd`` (``--data`` or
+``GEARPIPE_DATA`` name the folder that holds ``gfd/``).
+"""
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CAL_LOADS = (0, 10, 20, 30, 40)
+TEST_LOADS = (50, 60, 70, 80, 90)
+
+
+def _data_root(arg):
+    for cand in (arg, os.environ.get("GEARPIPE_DATA"), ROOT.parent / "shared" / "data"):
+        if cand and (Path(cand) / "gfd").is_dir():
+            return Path(cand) / "gfd"
+    sys.exit("GFD data not found: pass --data FOLDER (the folder that holds gfd/) or set GEARPIPE_DATA.")
+
+
+def _subset(batch, loads):
+    return batch.subset(np.isin(batch.meta["load"].to_numpy(float), loads))
+
+
+def _accuracy(train_batch, test_batch, feature_fn):
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.metrics import balanced_accuracy_score
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    Xtr, ytr = feature_fn(train_batch).to_numpy(), train_batch.meta["severity"].to_numpy(int)
+    Xte, yte = feature_fn(test_batch).to_numpy(), test_batch.meta["severity"].to_numpy(int)
+    model = make_pipeline(StandardScaler(), LogisticRegression(max_iter=5000)).fit(Xtr, ytr)
+    return balanced_accuracy_score(yte, model.predict(Xte))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--data", help="folder that holds gfd/ (default: GEARPIPE_DATA or ../shared/data)")
+    parser.add_argument("--out", default=str(ROOT / "runs" / "gfd_gap"), help="report folder (replaced)")
+    parser.add_argument("--repetitions", type=int, default=3, help="twin signals per class and load")
+    parser.add_argument("--budget", type=int, default=40)
+    parser.add_argument("--n-boot", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+
+    from pipeline.gap import EFFECTS, diagnose_gap, gap_features
+    from pipeline.gap._report import write_report
+    from pipeline.io import read_gfd
+    from pipeline.simulate import simulate_gfd_twin
+
+    t0 = time.perf_counter()
+    real = read_gfd(_data_root(args.data), fs=None, channels=("a1",), window=4300)
+    twin = simulate_gfd_twin(repetitions=args.repetitions, seed=args.seed)
+    print(f"recordings: {real.n_signals} windows; twin: {twin.n_signals} signals ({time.perf_counter() - t0:.0f} s)")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        d = diagnose_gap(_subset(twin, CAL_LOADS), _subset(real, CAL_LOADS), budget=args.budget,
+                         n_boot=args.n_boot, random_state=args.seed)
+    out = write_report(d, args.out, overwrite=True, title="GFD 32:80 twin against the recordings (a1, loads 0-40 %)")
+    print(d.summary())
+    print(d.ranking[["effect", "shrinkage", "shrinkage_low", "shrinkage_high", "shrinkage_auc", "significant"]]
+          .to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    print(f"report: {out / 'report.md'} ({time.perf_counter() - t0:.0f} s)")
+
+    chosen = d.effects
+    if not chosen:
+        # unexplained: what a greedy combination reaches when no significance is demanded (exploratory only)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            free = diagnose_gap(_subset(twin, CAL_LOADS), _subset(real, CAL_LOADS), budget=args.budget,
+                                n_boot=args.n_boot, min_shrinkage=0.0, min_step_shrinkage=0.0,
+                                random_state=args.seed)
+        print("exploratory combination (no significance demanded):")
+        print(free.combination[["step", "effect", "step_shrinkage", "step_low", "total_shrinkage", "accepted"]]
+              .to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+        print(free.measures.round(3).to_string())
+        chosen = free.effects
+    augmented = twin
+    for i, e in enumerate(chosen):
+        augmented = EFFECTS[e["name"]](**e["params"]).apply(augmented, random_state=args.seed + i)
+    feature_fn = functools.partial(gap_features, **d.settings["features"])
+    test = _subset(real, TEST_LOADS)
+    plain = _accuracy(twin, test, feature_fn)
+    with_effects = _accuracy(augmented, test, feature_fn)
+    names = " + ".join(e["name"] for e in chosen)
+    print(f"severity classifier on recordings at loads 50-90 % (balanced accuracy): plain twin {plain:.3f}, "
+          f"twin + {names} {with_effects:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,190 @@
+"""``gearpipe gap ...``: sim-to-real gap sub-commands (``gap diagnose``, ``gap benchmark``).
+
+Each sub-command of the group is one ``add_<name>(gap_subparsers)`` function
+that builds its parser with :func:`add_gap_subcommand` and sets ``func``;
+listing it in ``_SUBCOMMANDS`` adds it to ``gearpipe gap``.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from ._common import add_tracking_args, parse_list, positive_int, tracker
+
+_GAP_DESCRIPTION = """\
+Diagnose the gap between a simulated and a recorded dataset: where they differ
+(features, order and frequency bands, conditions, classes), which candidate
+effect of the effect library explains it with its calibrated parameters, how
+much of the gap it removes, or that the gap is unexplained."""
+
+_DIAGNOSE_EPILOG = """\
+The report folder holds report.md (verdict, tables, figures), diagnosis.json,
+tables/*.csv and figures/*.png; it is written atomically and an existing one
+is replaced only with --overwrite. Unless --no-tracking, the same files, the
+settings and the gap metrics go to one MLflow run (default store
+sqlite:///mlflow.db in the working directory). Both datasets need meta
+columns for the class (--label) and the operating condition (--condition)."""
+
+
+def add_gap_subcommand(gap_subparsers, name, help, *, description=None, epilog=None):
+    """A parser for ``gearpipe gap NAME``; the caller adds its arguments and ``set_defaults(func=...)``."""
+    return gap_subparsers.add_parser(name, help=help, description=description or help, epilog=epilog,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+# --- gap diagnose ---------------------------------------------------------------
+
+def add_diagnose(gap_subparsers):
+    p = add_gap_subcommand(
+        gap_subparsers, "diagnose",
+        help="diagnose the gap between a simulated and a recorded dataset and write a report",
+        description="Compare a simulated dataset with a recording on level-free order-domain features,\n"
+        "localise the gap, calibrate and rank the candidate effects, combine the best greedily,\n"
+        "write a report folder and log it to MLflow.",
+        epilog=_DIAGNOSE_EPILOG,
+    )
+    p.add_argument("--sim", required=True, metavar="DIR", help="the simulated dataset directory")
+    p.add_argument("--real", required=True, metavar="DIR", help="the recorded dataset directory")
+    p.add_argument("--out", required=True, metavar="REPORT_DIR", help="the report folder to write")
+    p.add_argument("--effects", metavar="NAME,...",
+                   help="candidate effects, comma-separated names of the effect library (default: all)")
+    p.add_argument("--budget", type=positive_int, default=30, metavar="N",
+                   help="objective evaluations per calibration (default: 30)")
+    p.add_argument("--n-boot", type=positive_int, default=100, metavar="N",
+                   help="bootstrap replicates of every interval, at least 10 (default: 100)")
+    p.add_argument("--measure", choices=("mmd", "auc"), default="mmd",
+                   help="gap measure the effects are calibrated on (default: mmd; both are reported)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default: 0)")
+    p.add_argument("--label", default="severity", help="class column of both metas (default: severity)")
+    p.add_argument("--condition", default="condition",
+                   help="operating-condition column of both metas (default: condition)")
+    p.add_argument("--title", help="first heading of report.md")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing report folder")
+    p.add_argument("--no-tracking", action="store_true", help="do not log to MLflow")
+    add_tracking_args(p)
+    p.set_defaults(func=run_diagnose)
+    return p
+
+
+def _effect_names(text):
+    """The names of --effects, checked against the effect library (None: all)."""
+    from .._validation import ParameterError, check_option
+    from ..gap import EFFECTS
+
+    names = parse_list(text)
+    if names is None:
+        return None
+    if not names:
+        raise ParameterError(f"--effects {text!r} names no effect; the library has {sorted(EFFECTS)}.")
+    for name in names:
+        check_option("--effects", name, sorted(EFFECTS))
+    return names
+
+
+def run_diagnose(args):
+    from ..gap import diagnose_gap
+    from ..gap._report import check_report_target, log_report, write_report
+    from ..io import load_dataset
+    from ..tracking import dataset_hash
+
+    # everything that can fail cheaply fails before the diagnosis
+    effects = _effect_names(args.effects)
+    check_report_target(args.out, args.overwrite)
+    tr = None
+    if not args.no_tracking:
+        tr = tracker(args)
+        tr.client()
+    sim, real = load_dataset(args.sim), load_dataset(args.real)
+    t0 = time.perf_counter()
+    diagnosis = diagnose_gap(sim, real, effects=effects, measure=args.measure, budget=args.budget,
+                             n_boot=args.n_boot, label=args.label, condition=args.condition, random_state=args.seed)
+    seconds = time.perf_counter() - t0
+    out = write_report(diagnosis, args.out, overwrite=args.overwrite, title=args.title)
+    print(diagnosis.summary())
+    print(f"\nreport {Path(out) / 'report.md'} ({seconds:.0f} s diagnosis)")
+    if tr is not None:
+        params = {"sim": str(args.sim), "real": str(args.real), "out": str(args.out),
+                  "effects": effects if effects is not None else "all"}
+        tags = {"gearpipe.sim_hash": dataset_hash(args.sim), "gearpipe.real_hash": dataset_hash(args.real)}
+        run_id = log_report(diagnosis, tr, params=params, tags=tags, metrics={"seconds_diagnose": seconds},
+                            report_dir=out)
+        print(f"MLflow run {run_id} (experiment {args.experiment!r}, store {tr.uri})")
+    return 0
+
+
+# --- gap benchmark ----------------------------------------------------------------
+def add_benchmark(gap_subparsers):
+    p = add_gap_subcommand(
+        gap_subparsers, "benchmark",
+        help="check the diagnosis on simulated 'recordings' with one hidden effect",
+        description="Every effect of the library (or --effects) is hidden, with random parameters at each "
+                    "--strengths and --seeds, in an independent simulation; the diagnosis, not told which, must "
+                    "name it, and with it left out of the candidates must answer 'unexplained'. Prints the table "
+                    "and the totals against the targets, and logs them to MLflow.",
+    )
+    p.add_argument("--effects", help="comma-separated effects to hide (default: all with benchmark ranges)")
+    p.add_argument("--strengths", default="1,2,3", help="comma-separated strengths 1-3 (default: 1,2,3)")
+    p.add_argument("--seeds", default="0,1", help="comma-separated seeds (default: 0,1)")
+    p.add_argument("--repetitions", type=positive_int, default=12,
+                   help="simulated signals per class on each side (default: 12)")
+    p.add_argument("--measure", default="mmd", choices=("mmd", "auc", "wasserstein"),
+                   help="measure the effects are calibrated on (default: mmd)")
+    p.add_argument("--budget", type=positive_int, default=40, help="evaluations per calibration (default: 40)")
+    p.add_argument("--n-boot", type=positive_int, default=30, help="bootstrap replicates (default: 30)")
+    p.add_argument("--out", help="also write the table of cases to this CSV file")
+    p.add_argument("--no-tracking", action="store_true", help="do not log to MLflow")
+    add_tracking_args(p)
+    p.set_defaults(func=run_benchmark)
+    return p
+
+
+def run_benchmark(args):
+    from ..gap._benchmark import BENCHMARK_CONFIG, benchmark_batches, format_benchmark, gap_benchmark, log_benchmark
+    from ..io import write_table
+
+    effects = _effect_names(args.effects)
+    if args.out and Path(args.out).exists():
+        raise FileExistsError(f"{args.out} exists; choose another --out file (the benchmark does not overwrite).")
+    strengths = [int(s) for s in parse_list(args.strengths)]
+    seeds = [int(s) for s in parse_list(args.seeds)]
+    tr = None
+    if not args.no_tracking:
+        tr = tracker(args)
+        tr.client()
+    config = dict(BENCHMARK_CONFIG, repetitions=args.repetitions)
+    sim, real_base = benchmark_batches(config)
+
+    def show(row):
+        print(f"{row['effect']:>20s} strength {row['strength']} seed {row['seed']}: verdict {row['verdict']}, "
+              f"MMD shrinkage {row['shrinkage_mmd']:.2f}, leave-one-out {row['loo_verdict']} "
+              f"({row['seconds']:.0f} s)", flush=True)
+
+    cases = gap_benchmark(sim, real_base, effects=effects, strengths=strengths, seeds=seeds, measure=args.measure,
+                          budget=args.budget, n_boot=args.n_boot, progress=show)
+    print()
+    print(format_benchmark(cases))
+    if args.out:
+        write_table(cases.assign(hidden_params=cases["hidden_params"].map(str)), args.out)
+        print(f"cases written to {args.out}")
+    if tr is not None:
+        params = {"effects": effects if effects is not None else "all", "strengths": strengths, "seeds": seeds,
+                  "measure": args.measure, "budget": args.budget, "n_boot": args.n_boot, "config": config}
+        run_id = log_benchmark(cases, tr, params=params)
+        print(f"MLflow run {run_id} (experiment {args.experiment!r}, store {tr.uri})")
+    return 0
+
+
+# --- the group ------------------------------------------------------------------
+
+_SUBCOMMANDS = (add_diagnose, add_benchmark)
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("gap", help="sim-to-real gap: diagnose where a simulation differs from a recording",
+                              description=_GAP_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    gap_sub = p.add_subparsers(dest="gap_command", metavar="GAP_COMMAND")
+    gap_sub.required = True
+    for add in _SUBCOMMANDS:
+        add(gap_sub)
+    return p

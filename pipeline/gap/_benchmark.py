@@ -1,0 +1,265 @@
+"""The diagnosis checked on 'recordings' whose effect is withheld from it.
+
+For every effect of the library, at three strengths and a few seeds, the
+'recording' is a second, independent simulation (another seed of the same
+grid, so its scatter differs) plus one hidden effect drawn with
+:meth:`Effect.random_instance`; :func:`diagnose_gap` is run with the whole
+library as candidates, not told which effect was added.  Then
+*leave-one-out*: the true effect is taken out of the candidates, and the
+diagnosis must answer 'unexplained' instead of naming another effect with
+confidence, while its localisation still points at the part of the features
+that the hidden effect moves.
+
+The leave-one-out verdict reuses the calibrations of the full run: each
+candidate is calibrated on its own (its own seed, no dependence on the other
+candidates), so removing the true effect leaves the other rows of the
+ranking as a run without it would give them, up to their random seeds.
+
+Targets (the issue's): top-1 identification >= 90 %, median shrinkage of
+the MMD and of the domain AUC's excess over 0.5 >= 70 %, leave-one-out
+correctly flagged >= 80 %.
+"""
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+import pandas as pd
+
+from .._validation import ParameterError, ensure_int, validate_type
+from ._diagnose import diagnose_gap
+from ._effects import EFFECTS
+from ._features import gap_features
+from ._localise import localise_gap
+from ._space import param_space
+
+__all__ = ["BENCHMARK_CONFIG", "benchmark_batches", "gap_benchmark", "summarise_benchmark", "format_benchmark",
+           "TARGETS"]
+
+#: Overrides of the default simulation for the benchmark's two datasets.
+BENCHMARK_CONFIG = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 12,
+                    "severities": [0.0, 0.5], "model": "1dof", "warmup": 0.005}
+#: The issue's targets.
+TARGETS = {"top1_rate": 0.9, "median_shrinkage_mmd": 0.7, "median_shrinkage_auc": 0.7, "loo_flagged_rate": 0.8}
+
+
+def benchmark_batches(config=None, *, seed=0):
+    """The plain simulation and an independent one to become the 'recording'.
+
+    Parameters
+    ----------
+    config : dict, optional
+        Overrides of the default simulation; by default :data:`BENCHMARK_CONFIG`.
+    seed : int, default=0
+        Seed of the simulation; the 'recording' uses ``seed + 1``.
+
+    Returns
+    -------
+    sim, real_base : SignalBatch
+    """
+    from ..simulate import default_config, generate_batch
+
+    seed = ensure_int("seed", seed, minimum=0)
+    cfg = default_config()
+    cfg.update(BENCHMARK_CONFIG if config is None else config)
+    sim = generate_batch(dict(cfg, seed=seed), progress=False)
+    real = generate_batch(dict(cfg, seed=seed + 1), progress=False)
+    return sim, real
+
+
+def _param_error(cls, fitted, true, fs):
+    """Mean absolute distance, in the unit box of the calibrator, over the benchmark's parameters."""
+    names = [k for k in cls.benchmark_ranges if k in (getattr(cls, "fit_params", None) or cls.bounds)]
+    if not names:
+        return np.nan
+    space = param_space(cls(**{k: true[k] for k in names}), names, fs=fs)
+    err = [abs(c.position(fitted[c.name]) - c.position(true[c.name])) for c in space]
+    return float(np.mean(err))
+
+
+def _footprint(real_base, real, settings, seed):
+    """The feature the hidden effect moves most: the 'recording' before against after it."""
+    F0 = gap_features(real_base, **settings)
+    F1 = gap_features(real, **settings)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        table = localise_gap(F0, F1, n_boot=0, n_repeats=1, random_state=seed)["features"]
+    return str(table["feature"].iloc[0])
+
+
+def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), seeds=(0, 1), measure="mmd",
+                  budget=30, n_boot=30, random_state=0, progress=None):
+    """Run the diagnosis on every (hidden effect, strength, seed) and score it.
+
+    Parameters
+    ----------
+    sim_batch : SignalBatch
+        The plain simulation.
+    real_base : SignalBatch
+        An independent simulation of the same grid, the 'recording' before
+        the hidden effect (see :func:`benchmark_batches`).
+    effects : sequence of str, optional
+        Effects to hide (names in :data:`~pipeline.gap.EFFECTS` with
+        ``benchmark_ranges``); by default all of them.  The candidates of
+        every diagnosis are always the whole library.
+    strengths : sequence of {1, 2, 3}, default=(1, 2, 3)
+    seeds : sequence of int, default=(0, 1)
+    measure : str, default='mmd'
+    budget, n_boot : int
+        Passed to :func:`diagnose_gap`.
+    random_state : int, default=0
+        Offsets every case's seed.
+    progress : callable, optional
+        Called with each finished case's row (a dict), e.g. to print it.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case: ``effect``, ``strength``, ``seed``,
+        ``hidden_params``, ``verdict``, ``named`` (the verdict's first
+        effect is the hidden one), ``top_ranked`` (the ranking's first row
+        is), ``true_shrinkage`` and ``true_low`` (the hidden effect's own
+        calibrated MMD shrinkage and the lower end of its interval),
+        ``best_other`` and ``best_other_low`` (the best other candidate and
+        its lower end: what leave-one-out sees), ``shrinkage_mmd``, ``shrinkage_auc`` (of the verdict's
+        effects; 0 when unexplained), ``baseline_mmd``, ``baseline_auc``,
+        ``param_error`` (mean absolute error of the hidden effect's own
+        calibration, in unit-box coordinates: 0 exact, 1 the whole range),
+        ``loo_verdict``, ``loo_flagged``, ``located`` (the feature the hidden
+        effect moves most is among the three top-localised ones) and
+        ``seconds``.
+
+    Raises
+    ------
+    ParameterError
+        If an effect is unknown or has no ``benchmark_ranges``, or a strength
+        is not 1, 2 or 3.
+    """
+    from ..io import SignalBatch
+
+    validate_type("sim_batch", sim_batch, SignalBatch)
+    validate_type("real_base", real_base, SignalBatch)
+    names = [n for n, c in EFFECTS.items() if c.benchmark_ranges] if effects is None else list(effects)
+    for n in names:
+        if n not in EFFECTS or not EFFECTS[n].benchmark_ranges:
+            raise ParameterError(
+                f"Effect {n!r} cannot be hidden: it is not in EFFECTS or has no benchmark_ranges "
+                f"(effects with ranges: {[k for k, c in EFFECTS.items() if c.benchmark_ranges]})."
+            )
+    for s in strengths:
+        if s not in (1, 2, 3):
+            raise ParameterError(f"'strengths' must hold 1, 2 or 3, got {s!r}.")
+    seeds = [ensure_int("seeds", s, minimum=0) for s in seeds]
+    rows = []
+    for name in names:
+        cls = EFFECTS[name]
+        for strength in strengths:
+            for seed in seeds:
+                case_seed = int(random_state) * 1000 + seed * 10 + strength + 97 * names.index(name)
+                t0 = time.perf_counter()
+                hidden = cls.random_instance(strength, random_state=case_seed)
+                real = hidden.apply(real_base, random_state=case_seed + 1)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", UserWarning)
+                    d = diagnose_gap(sim_batch, real, measure=measure, budget=budget, n_boot=n_boot,
+                                     random_state=case_seed)
+                ranking = d.ranking.set_index("effect")
+                rest = d.ranking[d.ranking["effect"] != name]
+                loo = str(rest.iloc[0]["effect"]) if len(rest) and bool(rest.iloc[0]["significant"]) else "unexplained"
+                top3 = d.localisation["features"]["feature"].head(3).tolist()
+                row = {
+                    "effect": name,
+                    "strength": strength,
+                    "seed": seed,
+                    "hidden_params": {k: hidden.get_params()[k] for k in cls.benchmark_ranges},
+                    "verdict": d.verdict,
+                    "named": bool(d.effects) and d.effects[0]["name"] == name,
+                    "top_ranked": str(d.ranking.iloc[0]["effect"]) == name,
+                    "true_shrinkage": float(ranking.loc[name, "shrinkage"]),
+                    "true_low": float(ranking.loc[name, "shrinkage_low"]),
+                    "best_other": str(rest.iloc[0]["effect"]) if len(rest) else "",
+                    "best_other_low": float(rest.iloc[0]["shrinkage_low"]) if len(rest) else np.nan,
+                    "shrinkage_mmd": float(d.measures.loc["mmd", "shrinkage"]),
+                    "shrinkage_auc": float(d.measures.loc["auc", "shrinkage"]),
+                    "baseline_mmd": float(d.measures.loc["mmd", "baseline"]),
+                    "baseline_auc": float(d.measures.loc["auc", "baseline"]),
+                    "param_error": _param_error(cls, ranking.loc[name, "params"], hidden.get_params(), sim_batch.fs),
+                    "loo_verdict": loo,
+                    "loo_flagged": loo == "unexplained",
+                    "located": _footprint(real_base, real, d.settings["features"], case_seed) in top3,
+                    "seconds": time.perf_counter() - t0,
+                }
+                rows.append(row)
+                if progress is not None:
+                    progress(row)
+    return pd.DataFrame(rows)
+
+
+def summarise_benchmark(cases):
+    """Rates and medians of :func:`gap_benchmark`'s table, overall and per effect, against :data:`TARGETS`.
+
+    Returns
+    -------
+    summary : dict
+        ``top1_rate``, ``median_shrinkage_mmd``, ``median_shrinkage_auc``,
+        ``loo_flagged_rate``, ``located_rate``, ``median_param_error``,
+        ``n_cases`` and ``passed`` (target name -> bool).
+    per_effect : pandas.DataFrame
+        The same rates per hidden effect.
+    """
+    def rates(df):
+        return {
+            "top1_rate": float(df["named"].mean()),
+            "median_shrinkage_mmd": float(df["shrinkage_mmd"].median()),
+            "median_shrinkage_auc": float(df["shrinkage_auc"].median()),
+            "loo_flagged_rate": float(df["loo_flagged"].mean()),
+            "located_rate": float(df["located"].mean()),
+            "median_param_error": float(df["param_error"].median()),
+            "n_cases": int(len(df)),
+        }
+
+    summary = rates(cases)
+    summary["passed"] = {k: bool(summary[k] >= v) for k, v in TARGETS.items()}
+    per_effect = pd.DataFrame({name: rates(df) for name, df in cases.groupby("effect", sort=False)}).T
+    return summary, per_effect
+
+
+def format_benchmark(cases):
+    """The benchmark as plain-text tables: per case, per effect, and the totals against the targets."""
+    cols = ["effect", "strength", "seed", "verdict", "named", "true_shrinkage", "shrinkage_mmd", "shrinkage_auc",
+            "param_error", "loo_verdict", "located"]
+    summary, per_effect = summarise_benchmark(cases)
+    lines = [cases[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"), "",
+             per_effect.to_string(float_format=lambda v: f"{v:.3f}"), ""]
+    for k, target in TARGETS.items():
+        lines.append(f"{k}: {summary[k]:.3f} (target >= {target:g}) {'PASS' if summary['passed'][k] else 'FAIL'}")
+    lines.append(f"located_rate: {summary['located_rate']:.3f}; median_param_error: "
+                 f"{summary['median_param_error']:.3f} (unit box); cases: {summary['n_cases']}")
+    return "\n".join(lines)
+
+
+def log_benchmark(cases, tracker, *, run_name="gap-benchmark", params=None):
+    """Log the benchmark to MLflow in one run: the totals as metrics, the tables and the text; return the run id.
+
+    Parameters
+    ----------
+    cases : pandas.DataFrame
+        :func:`gap_benchmark`'s table.
+    tracker : Tracker
+        Where the run goes.
+    run_name : str, default='gap-benchmark'
+    params : dict, optional
+        Settings to log (budget, strengths, seeds, ...).
+    """
+    import mlflow
+
+    summary, per_effect = summarise_benchmark(cases)
+    table = cases.assign(hidden_params=cases["hidden_params"].map(str))
+    with tracker.run(run_name, params=params, tags={"gearpipe.stage": "gap-benchmark"}) as run:
+        tracker.log_metrics({k: v for k, v in summary.items() if isinstance(v, (int, float))})
+        tracker.log_metrics({f"passed_{k}": float(v) for k, v in summary["passed"].items()})
+        tracker.log_table(table, "benchmark_cases.csv")
+        tracker.log_table(per_effect.reset_index(names="effect"), "benchmark_per_effect.csv")
+        mlflow.log_text(format_benchmark(cases), "benchmark.txt")
+        return run.info.run_id

@@ -1,0 +1,64 @@
+"""A small version of ``gearpipe gap benchmark``: hidden effects found, left-out effects flagged."""
+import mlflow
+import pytest
+
+from pipeline._validation import ParameterError
+from pipeline.gap._benchmark import (
+    TARGETS,
+    benchmark_batches,
+    format_benchmark,
+    gap_benchmark,
+    log_benchmark,
+    summarise_benchmark,
+)
+from pipeline.tracking import Tracker
+
+SMALL = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],
+         "model": "1dof", "warmup": 0.005}
+HIDDEN = ["MainsInterference", "TransmissionPath"]
+
+
+@pytest.fixture(scope="module")
+def batches():
+    return benchmark_batches(SMALL)
+
+
+@pytest.fixture(scope="module")
+def cases(batches):
+    return gap_benchmark(*batches, effects=HIDDEN, strengths=(3,), seeds=(0,), budget=20, n_boot=20)
+
+
+def test_independent_recording_base(batches):
+    sim, real = batches
+    assert sim.n_signals == real.n_signals == 12
+    assert not (sim.signals == real.signals).all()  # another seed, another scatter
+
+
+def test_hidden_effects_are_named_and_left_out_ones_flagged(cases):
+    assert list(cases["effect"]) == HIDDEN
+    assert cases["named"].all(), cases[["effect", "verdict"]]
+    assert (cases["shrinkage_mmd"] > 0.5).all()
+    assert cases["loo_flagged"].all(), cases[["effect", "loo_verdict", "best_other_low"]]
+    assert cases["located"].all()
+    assert (cases["param_error"] < 0.3).all()
+
+
+def test_summary_and_table(cases, tmp_path):
+    summary, per_effect = summarise_benchmark(cases)
+    assert summary["top1_rate"] == cases["named"].mean()
+    assert set(summary["passed"]) == set(TARGETS)
+    assert list(per_effect.index) == HIDDEN
+    text = format_benchmark(cases)
+    assert "top1_rate" in text and "MainsInterference" in text
+    tr = Tracker(f"sqlite:///{tmp_path}/mlflow.db", "bench-test")
+    run_id = log_benchmark(cases, tr, params={"budget": 20})
+    run = mlflow.MlflowClient(tracking_uri=tr.uri).get_run(run_id)
+    assert run.data.metrics["top1_rate"] == pytest.approx(summary["top1_rate"])
+    assert run.data.params["budget"] == "20"
+
+
+def test_errors(batches):
+    with pytest.raises(ParameterError, match="cannot be hidden"):
+        gap_benchmark(*batches, effects=["NoSuchEffect"])
+    with pytest.raises(ParameterError, match="strengths"):
+        gap_benchmark(*batches, effects=["AdditiveNoise"], strengths=(4,))
