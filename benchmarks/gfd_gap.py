@@ -105,8 +105,8 @@ def main(argv=None):
         print(free.measures.round(3).to_string())
         chosen = free.effects
     augmented = twin
-    for i, e in enumerate(chosen):
-        augmented = EFFECTS[e["name"]](**e["params"]).apply(augmented, random_state=args.seed + i)
+    for e in chosen:
+        augmented = EFFECTS[e["name"]](**e["params"]).apply(augmented, random_state=e["seed"])
     feature_fn = functools.partial(gap_features, **d.settings["features"])
     test = _subset(real, TEST_LOADS)
     plain = _accuracy(twin, test, feature_fn)

@@ -156,7 +156,8 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         cls = EFFECTS[name]
         for strength in strengths:
             for seed in seeds:
-                case_seed = int(random_state) * 1000 + seed * 10 + strength + 97 * names.index(name)
+                # the seed of a case depends on the effect's place in the library, not in 'effects'
+                case_seed = int(random_state) * 1000 + seed * 10 + strength + 97 * list(EFFECTS).index(name)
                 t0 = time.perf_counter()
                 hidden = cls.random_instance(strength, random_state=case_seed)
                 real = hidden.apply(real_base, random_state=case_seed + 1)

@@ -100,6 +100,11 @@ class Calibration(NamedTuple):
         Number of objective evaluations used (at most ``budget``).
     fitted : tuple of str
         The coordinates fitted (``'snr_db'``, ``'frequency[0]'``, ...).
+    apply_seed : int or None
+        The ``random_state`` every evaluation applied the effect with:
+        ``effect.set_params(**params).apply(sim_batch, random_state=apply_seed)``
+        reproduces the calibrated simulation (an effect with random structure,
+        such as per-tooth errors, gives another realisation with another seed).
     """
 
     effect_name: str
@@ -108,6 +113,7 @@ class Calibration(NamedTuple):
     score_after: float
     n_evals: int
     fitted: tuple = ()
+    apply_seed: int | None = None
 
 
 # ----------------------------------------------------------------------------- validation
@@ -357,7 +363,7 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
     best, Xs1, batch_after = features_for(best_u)
     score_after = _score(Xs1, Xr, measure, score_seed)
     cal = Calibration(name, dict(best.get_params()), float(score_before), float(score_after), max(len(cache), 1),
-                      tuple(c.label for c in space))
+                      tuple(c.label for c in space), apply_seed)
     return cal, best, Xs1, score_seed, batch_after
 
 
@@ -503,6 +509,7 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
         recorded table and, paired, of the plain and calibrated simulated
         tables resampled), ``significant`` (the lower end exceeds
         ``min_shrinkage`` and the effect opens no new gap), ``n_evals``,
+        ``apply_seed`` (see :class:`Calibration`),
         ``new_gaps`` (the features where the calibrated effect opens a gap
         the plain simulation did not have, :func:`new_gaps`: a cause of the
         gap closes it without moving matched features away), and for both
@@ -561,7 +568,7 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
             warnings.warn(f"{type(effect).__name__} was not calibrated: {err}", UserWarning, stacklevel=2)
             rows.append({"effect": type(effect).__name__, "params": effect.get_params(), "score_before": np.nan,
                          "score_after": np.nan, "shrinkage": np.nan, "shrinkage_low": np.nan,
-                         "shrinkage_high": np.nan, "significant": False, "n_evals": 0, "new_gaps": [],
+                         "shrinkage_high": np.nan, "significant": False, "n_evals": 0, "apply_seed": None, "new_gaps": [],
                          "note": str(err)})
             continue
         fits.append([effect, cal, Xs1, score_seed, rng])
@@ -597,6 +604,7 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
             "shrinkage_high": high,
             "significant": bool(np.isfinite(low) and low > min_shrinkage and not opened),
             "n_evals": cal.n_evals,
+            "apply_seed": cal.apply_seed,
             **_both_measures(Xs0, Xs1, Xr, score_seed),
             "new_gaps": opened,
             "note": "",

@@ -73,7 +73,9 @@ class GapDiagnosis:
     verdict : str
         The chosen effects joined by ``' + '``, or ``'unexplained'``.
     effects : list of dict
-        ``{'name', 'params'}`` of every chosen effect, in the order applied.
+        ``{'name', 'params', 'seed'}`` of every chosen effect, in the order
+        applied: ``EFFECTS[name](**params).apply(batch, random_state=seed)``
+        one after the other reproduces the explained simulation.
     measures : pandas.DataFrame
         Index ``mmd``, ``auc``; columns ``baseline``, ``baseline_low``,
         ``baseline_high``, ``residual``, ``residual_low``, ``residual_high``,
@@ -256,15 +258,15 @@ def _combine(ranking, by_name, sim_batch, Xs0, Xr, names, feature_fn, measure, b
             break
         start = clone(by_name[row["effect"]]).set_params(**row["params"])
         if not chosen:  # the top effect as ranked: calibrated on the plain simulation already
-            eff = start
-            batch_new = eff.apply(current, random_state=int(rng.integers(2**31 - 1)))
+            eff, apply_seed = start, int(row["apply_seed"])
+            batch_new = eff.apply(current, random_state=apply_seed)
             X_new = _as_features(feature_fn(batch_new), "feature_fn(batch)")
             before, after = _score(X_cur, Xr, measure, 0), _score(X_new, Xr, measure, 0)
             shrink, low, high = row["shrinkage"], row["shrinkage_low"], row["shrinkage_high"]
         else:
             cal, eff, X_new, seed, batch_new = _calibrate(start, current, Xr, X_cur, feature_fn, measure, budget,
                                                           None, rng)
-            before, after = cal.score_before, cal.score_after
+            before, after, apply_seed = cal.score_before, cal.score_after, cal.apply_seed
             d = Xr.shape[1]
 
             def ratio(S, R, _seed=seed):
@@ -280,7 +282,7 @@ def _combine(ranking, by_name, sim_batch, Xs0, Xr, names, feature_fn, measure, b
         opened = list(row["new_gaps"]) if not chosen else new_gaps(X_cur, X_new, Xr, names)
         accepted = bool(np.isfinite(low) and low > threshold and not opened)
         if accepted:
-            chosen.append(eff)
+            chosen.append((eff, apply_seed))
             current, X_cur = batch_new, X_new
         rows.append({"step": step, "effect": row["effect"], "params": dict(eff.get_params()),
                      "score_before": before, "score_after": after, "step_shrinkage": shrink,
@@ -506,10 +508,10 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
                     n_sim=int(sim_batch.n_signals), n_real=int(real_batch.n_signals), z1=z1, n_revs=n_revs,
                     samples_per_rev=spr, features=feature_settings,
                     candidates=list(by_name))
-    verdict = " + ".join(type(e).__name__ for e in chosen) if chosen else "unexplained"
+    verdict = " + ".join(type(e).__name__ for e, _ in chosen) if chosen else "unexplained"
     return GapDiagnosis(
         verdict=verdict,
-        effects=[{"name": type(e).__name__, "params": dict(e.get_params())} for e in chosen],
+        effects=[{"name": type(e).__name__, "params": dict(e.get_params()), "seed": seed} for e, seed in chosen],
         measures=measures, ranking=ranking, combination=combination, localisation=localisation,
         residual_localisation=residual_loc, bands=bands, frequency_bands=freq_bands, remaining=remaining,
         spectra=spectra, sim_features=F_sim, real_features=F_real, explained_features=F_exp,

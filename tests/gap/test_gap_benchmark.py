@@ -1,4 +1,10 @@
-"""A small version of ``gearpipe gap benchmark``: hidden effects found, left-out effects flagged."""
+"""A small version of ``gearpipe gap benchmark``: hidden effects found, left-out effects flagged.
+
+12 signals a side and a budget of 20 are far below the full benchmark's; at this size the
+diagnosis names about a third of the hidden effects (the README gives the full run). The two
+cases here are ones it gets right at this size: a regression in the calibration, the ranking,
+the verdict or the leave-one-out logic turns them wrong.
+"""
 import mlflow
 import pytest
 
@@ -15,7 +21,7 @@ from pipeline.tracking import Tracker
 
 SMALL = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],
          "model": "1dof", "warmup": 0.005}
-HIDDEN = ["MainsInterference", "TransmissionPath"]
+HIDDEN = ["AdditiveNoise", "ToothProfileErrors"]
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +31,7 @@ def batches():
 
 @pytest.fixture(scope="module")
 def cases(batches):
-    return gap_benchmark(*batches, effects=HIDDEN, strengths=(3,), seeds=(0,), budget=20, n_boot=20)
+    return gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20)
 
 
 def test_independent_recording_base(batches):
@@ -37,10 +43,10 @@ def test_independent_recording_base(batches):
 def test_hidden_effects_are_named_and_left_out_ones_flagged(cases):
     assert list(cases["effect"]) == HIDDEN
     assert cases["named"].all(), cases[["effect", "verdict"]]
-    assert (cases["shrinkage_mmd"] > 0.5).all()
+    assert (cases["shrinkage_mmd"] > 0.7).all()
     assert cases["loo_flagged"].all(), cases[["effect", "loo_verdict", "best_other_low"]]
     assert cases["located"].all()
-    assert (cases["param_error"] < 0.3).all()
+    assert (cases["param_error"] < 0.1).all()
 
 
 def test_summary_and_table(cases, tmp_path):
@@ -49,7 +55,7 @@ def test_summary_and_table(cases, tmp_path):
     assert set(summary["passed"]) == set(TARGETS)
     assert list(per_effect.index) == HIDDEN
     text = format_benchmark(cases)
-    assert "top1_rate" in text and "MainsInterference" in text
+    assert "top1_rate" in text and "ToothProfileErrors" in text
     tr = Tracker(f"sqlite:///{tmp_path}/mlflow.db", "bench-test")
     run_id = log_benchmark(cases, tr, params={"budget": 20})
     run = mlflow.MlflowClient(tracking_uri=tr.uri).get_run(run_id)
