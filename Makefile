@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run test bench gap-bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -25,6 +25,10 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/features.py
 	$(BIN)/python benchmarks/gfd_baseline.py
 	$(BIN)/python benchmarks/gfd_cross_load.py
+	$(BIN)/python benchmarks/gfd_gap.py
+
+gap-bench: $(STAMP)
+	$(BIN)/gearpipe gap benchmark
 
 clean:
 	rm -rf $(VENV) runs output

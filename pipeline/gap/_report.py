@@ -316,13 +316,22 @@ def _ranking_section(d):
         rows.append([i, r["effect"], _params(r["params"]) or "–",
                      _interval(r["shrinkage"], r["shrinkage_low"], r["shrinkage_high"], ".2f"),
                      _num(r.get("shrinkage_mmd"), ".2f"), _num(r.get("shrinkage_auc"), ".2f"),
-                     "**yes**" if r["significant"] else "no", r.get("note") or ""])
+                     "**yes**" if r["significant"] else "no", _opened(r.get("new_gaps")), r.get("note") or ""])
     threshold = d.settings.get("min_shrinkage", 0.5)
     return ("## Effect ranking\n\n"
             + _md_table(["rank", "effect", "calibrated parameters", f"shrinkage ({measure}) [interval]",
-                         "MMD shrinkage", "AUC shrinkage", "significant", "note"], rows)
+                         "MMD shrinkage", "AUC shrinkage", "significant", "opens new gaps in", "note"], rows)
             + f"\n\nEach candidate calibrated alone on the plain simulation ({measure}). Significant: the lower end "
-              f"of the interval exceeds {threshold:g}.")
+              f"of the interval exceeds {threshold:g} and the effect opens no new gap (no feature ends twice, and "
+              "one standard deviation, farther from the recording than the plain simulation).")
+
+
+def _opened(features, n=4):
+    features = list(features) if isinstance(features, (list, tuple)) else []
+    if not features:
+        return "–"
+    more = f" (+{len(features) - n})" if len(features) > n else ""
+    return ", ".join(f"`{f}`" for f in features[:n]) + more
 
 
 def _combination_section(d):
