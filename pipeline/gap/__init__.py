@@ -14,6 +14,7 @@ from ._calibrate import Calibration, calibrate_effect, diagnose_effects, gap_sco
 from ._diagnose import GapDiagnosis, diagnose_gap
 from ._features import gap_bands, gap_features, order_spectra
 from ._localise import localise_gap, residual_parts
+from ._report import log_report, write_report
 from ._space import param_space
 from ._task import Compatibility, check_compatible, task_gap
 from ._effects import (
@@ -78,4 +79,6 @@ __all__ = [
     "residual_parts",
     "GapDiagnosis",
     "diagnose_gap",
+    "write_report",
+    "log_report",
 ]

@@ -111,7 +111,9 @@ class GapDiagnosis:
     compatibility : Compatibility
         Shared classes and conditions.
     settings : dict
-        The arguments used.
+        The arguments used, the sizes compared, ``z1``, ``n_revs``,
+        ``samples_per_rev`` and ``features`` (the :func:`gap_features`
+        arguments, None for a custom ``feature_fn``).
     """
 
     verdict: str
