@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -39,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from .._validation import ParameterError, check_option, ensure_int, validate_type
+from ..io._dataset import replace_dir
 
 __all__ = [
     "check_report_target",
@@ -806,15 +806,7 @@ def write_report(diagnosis, out_dir, *, overwrite=False, title=None):
                 fig.savefig(tmp / "figures" / f"{stem}.png", dpi=_DPI)
                 figures[stem] = (f"figures/{stem}.png", caption)
         (tmp / "report.md").write_text(report_markdown(d, title=title, figures=figures), encoding="utf-8")
-        if path.exists():
-            old = path.with_name(f".{path.name}.old")
-            if old.exists():
-                shutil.rmtree(old)
-            os.replace(path, old)
-            os.replace(tmp, path)
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, path)
+        replace_dir(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -198,19 +198,25 @@ def write_dataset(batch, path, *, overwrite=False):
             np.savez(tmp / "tach.npz", times=times, offsets=offsets)
         with open(tmp / "manifest.json", "w") as fh:
             json.dump(_manifest(batch), fh, indent=2, default=_json_default)
-        if path.exists():
-            old = path.with_name(f".{path.name}.old")
-            if old.exists():
-                shutil.rmtree(old)
-            os.replace(path, old)
-            os.replace(tmp, path)
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, path)
+        replace_dir(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return path
+
+
+def replace_dir(tmp, path):
+    """Move the complete folder ``tmp`` to ``path``; an existing ``path`` is removed only after the swap."""
+    tmp, path = Path(tmp), Path(path)
+    if path.exists():
+        old = path.with_name(f".{path.name}.old")
+        if old.exists():
+            shutil.rmtree(old)
+        os.replace(path, old)
+        os.replace(tmp, path)
+        shutil.rmtree(old)
+    else:
+        os.replace(tmp, path)
 
 
 def _json_default(obj):
