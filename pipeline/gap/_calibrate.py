@@ -451,6 +451,24 @@ def _shrinkage(before, after):
     return 1.0 - after / before if before > 0 else np.nan
 
 
+def shrinkage_interval(Xs0, Xs1, Xr, measure, seed, n_boot, alpha, rng):
+    """Bootstrap interval of the share of the gap removed from ``Xs0`` to ``Xs1`` (rows of both paired).
+
+    Returns ``(low, high)``, NaN when there is no gap to remove.
+    """
+    from ._measures import bootstrap_ci
+
+    if not np.isfinite(_shrinkage(_score(Xs0, Xr, measure, seed), _score(Xs1, Xr, measure, seed))):
+        return np.nan, np.nan
+    d = Xr.shape[1]
+
+    def ratio(S, R):
+        return _shrinkage(_score(S[:, :d], R, measure, seed), _score(S[:, d:], R, measure, seed))
+
+    _, low, high = bootstrap_ci(ratio, np.hstack([Xs0, Xs1]), Xr, n_boot=n_boot, alpha=alpha, random_state=rng)
+    return low, high
+
+
 def _both_measures(Xs0, Xs1, Xr, seed):
     """MMD and domain AUC before and after, and the share of each removed."""
     out = {}
@@ -535,7 +553,6 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
     variability of the measure at the calibrated parameters, not that of the
     fit itself.
     """
-    from ._measures import bootstrap_ci
 
     if isinstance(effects, (str, Effect)) or not hasattr(effects, "__iter__"):
         raise TypeError(f"'effects' must be a sequence of effects, got {type(effects).__name__}.")
@@ -554,7 +571,6 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
     feature_names = list(map(str, real_features.columns)) if isinstance(real_features, pd.DataFrame) else None
     Xr, Xs0, budget = _check_common(sim_batch, real_features, feature_fn, measure, budget, random_state)
     seeds = np.random.SeedSequence(int(np.random.default_rng(random_state).integers(2**63 - 1))).spawn(len(effects))
-    d = Xr.shape[1]
     rows, fits = [], []
     for effect, ss in zip(effects, seeds):
         rng = np.random.default_rng(ss)
@@ -583,17 +599,9 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
             fit[1] = cal._replace(n_evals=cal.n_evals + cal2.n_evals)
     for effect, cal, Xs1, score_seed, rng in fits:
 
-        def ratio(S, R, _seed=score_seed):
-            return _shrinkage(_score(S[:, :d], R, measure, _seed), _score(S[:, d:], R, measure, _seed))
-
         shrink = _shrinkage(cal.score_before, cal.score_after)
         opened = new_gaps(Xs0, Xs1, Xr, feature_names)
-        if np.isfinite(shrink):
-            _, low, high = bootstrap_ci(
-                ratio, np.hstack([Xs0, Xs1]), Xr, n_boot=n_boot, alpha=alpha, random_state=rng
-            )
-        else:
-            low = high = np.nan
+        low, high = shrinkage_interval(Xs0, Xs1, Xr, measure, score_seed, n_boot, alpha, rng)
         rows.append({
             "effect": cal.effect_name,
             "params": cal.params,

@@ -47,6 +47,7 @@ from ._calibrate import (
     _standardise,
     new_gaps,
     rank_effects,
+    shrinkage_interval,
 )
 from ._effects import EFFECTS
 from ._features import gap_bands, gap_features, max_revs, mesh_order, order_spectra, relative_power
@@ -269,17 +270,8 @@ def _combine(ranking, by_name, sim_batch, Xs0, Xr, names, feature_fn, measure, b
             cal, eff, X_new, seed, batch_new = _calibrate(start, current, Xr, X_cur, feature_fn, measure, budget,
                                                           None, rng)
             before, after, apply_seed = cal.score_before, cal.score_after, cal.apply_seed
-            d = Xr.shape[1]
-
-            def ratio(S, R, _seed=seed):
-                return _shrinkage(_score(S[:, :d], R, measure, _seed), _score(S[:, d:], R, measure, _seed))
-
             shrink = _shrinkage(before, after)
-            if np.isfinite(shrink):
-                _, low, high = bootstrap_ci(ratio, np.hstack([X_cur, X_new]), Xr, n_boot=n_boot, alpha=alpha,
-                                            random_state=rng)
-            else:
-                low = high = np.nan
+            low, high = shrinkage_interval(X_cur, X_new, Xr, measure, seed, n_boot, alpha, rng)
         threshold = min_shrinkage if not chosen else min_step_shrinkage
         opened = list(row["new_gaps"]) if not chosen else new_gaps(X_cur, X_new, Xr, names)
         accepted = bool(np.isfinite(low) and low > threshold and not opened)

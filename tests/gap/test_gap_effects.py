@@ -180,17 +180,21 @@ def test_shaft_modulation_uses_speed_profile_and_errors(t):
         ShaftModulation(am1=0.7, am2=0.6).apply(make_batch(x))
 
 
+def _resonance_envelope_spectrum(batch):
+    """Mean envelope spectrum of the 3-5 kHz band (where the impacts ring): (freqs, amplitude)."""
+    sos = signal.butter(4, [3000, 5000], btype="band", fs=FS, output="sos")
+    band = signal.sosfiltfilt(sos, batch.signals.astype(float), axis=-1)
+    env = np.abs(signal.hilbert(band, axis=-1))
+    env -= env.mean(-1, keepdims=True)
+    return np.fft.rfftfreq(N, 1 / FS), _amp(env).mean(0)
+
+
 def test_bearing_tone_envelope_peak_at_order(mesh_batch):
     order = 3.57
     out = BearingTone(order=order, resonance_hz=4000.0, damping=0.05, amplitude=0.5, jitter=0.005).apply(
         mesh_batch, random_state=2
     )
-    sos = signal.butter(4, [3000, 5000], btype="band", fs=FS, output="sos")
-    band = signal.sosfiltfilt(sos, out.signals.astype(float), axis=-1)
-    env = np.abs(signal.hilbert(band, axis=-1))
-    env -= env.mean(-1, keepdims=True)
-    amp = _amp(env).mean(0)
-    freqs = np.fft.rfftfreq(N, 1 / FS)
+    freqs, amp = _resonance_envelope_spectrum(out)
     sel = (freqs > 20) & (freqs < 500)
     peak_order = freqs[sel][np.argmax(amp[sel])] / SHAFT
     assert peak_order == pytest.approx(order, abs=0.05)
@@ -519,12 +523,7 @@ def test_backlash_rattle_envelope_at_mesh_order_and_rms(mesh_batch):
     out = BacklashRattle(amplitude=0.5, rate=0.7, resonance_hz=4000.0, damping=0.05, jitter=0.01).apply(
         mesh_batch, random_state=2
     )
-    sos = signal.butter(4, [3000, 5000], btype="band", fs=FS, output="sos")
-    band = signal.sosfiltfilt(sos, out.signals.astype(float), axis=-1)
-    env = np.abs(signal.hilbert(band, axis=-1))
-    env -= env.mean(-1, keepdims=True)
-    amp = _amp(env).mean(0)
-    freqs = np.fft.rfftfreq(N, 1 / FS)
+    freqs, amp = _resonance_envelope_spectrum(out)
     sel = (freqs > 20) & (freqs < 1000)
     assert freqs[sel][np.argmax(amp[sel])] / SHAFT == pytest.approx(Z1, abs=0.05)
     assert amp[sel].max() > 10 * np.median(amp[sel])
