@@ -132,6 +132,8 @@ def add_benchmark(gap_subparsers):
                    help="measure the effects are calibrated on (default: mmd)")
     p.add_argument("--budget", type=positive_int, default=40, help="evaluations per calibration (default: 40)")
     p.add_argument("--n-boot", type=positive_int, default=30, help="bootstrap replicates (default: 30)")
+    p.add_argument("--jobs", type=positive_int, default=1,
+                   help="cases run in this many processes at once (default: 1; the results do not depend on it)")
     p.add_argument("--out", help="also write the table of cases to this CSV file")
     p.add_argument("--no-tracking", action="store_true", help="do not log to MLflow")
     add_tracking_args(p)
@@ -161,7 +163,7 @@ def run_benchmark(args):
               f"({row['seconds']:.0f} s)", flush=True)
 
     cases = gap_benchmark(sim, real_base, effects=effects, strengths=strengths, seeds=seeds, measure=args.measure,
-                          budget=args.budget, n_boot=args.n_boot, progress=show)
+                          budget=args.budget, n_boot=args.n_boot, progress=show, n_jobs=args.jobs)
     print()
     print(format_benchmark(cases))
     if args.out:
@@ -169,7 +171,8 @@ def run_benchmark(args):
         print(f"cases written to {args.out}")
     if tr is not None:
         params = {"effects": effects if effects is not None else "all", "strengths": strengths, "seeds": seeds,
-                  "measure": args.measure, "budget": args.budget, "n_boot": args.n_boot, "config": config}
+                  "measure": args.measure, "budget": args.budget, "n_boot": args.n_boot, "config": config,
+                  "jobs": args.jobs}
         run_id = log_benchmark(cases, tr, params=params)
         print(f"MLflow run {run_id} (experiment {args.experiment!r}, store {tr.uri})")
     return 0

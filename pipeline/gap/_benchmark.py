@@ -89,7 +89,7 @@ def _footprint(real_base, real, settings, seed):
 
 
 def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), seeds=(0, 1), measure="mmd",
-                  budget=30, n_boot=30, random_state=0, progress=None):
+                  budget=30, n_boot=30, random_state=0, progress=None, n_jobs=1):
     """Run the diagnosis on every (hidden effect, strength, seed) and score it.
 
     Parameters
@@ -112,6 +112,10 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         Offsets every case's seed.
     progress : callable, optional
         Called with each finished case's row (a dict), e.g. to print it.
+    n_jobs : int, default=1
+        Cases run in this many forked processes (one BLAS thread each); the
+        table is the same as a serial run's (every case has its own seed),
+        in the same order; ``progress`` sees the rows as they finish.
 
     Returns
     -------
@@ -151,50 +155,70 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         if s not in (1, 2, 3):
             raise ParameterError(f"'strengths' must hold 1, 2 or 3, got {s!r}.")
     seeds = [ensure_int("seeds", s, minimum=0) for s in seeds]
-    rows = []
-    for name in names:
-        cls = EFFECTS[name]
-        for strength in strengths:
-            for seed in seeds:
-                # the seed of a case depends on the effect's place in the library, not in 'effects'
-                case_seed = int(random_state) * 1000 + seed * 10 + strength + 97 * list(EFFECTS).index(name)
-                t0 = time.perf_counter()
-                hidden = cls.random_instance(strength, random_state=case_seed)
-                real = hidden.apply(real_base, random_state=case_seed + 1)
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", UserWarning)
-                    d = diagnose_gap(sim_batch, real, measure=measure, budget=budget, n_boot=n_boot,
-                                     random_state=case_seed)
-                ranking = d.ranking.set_index("effect")
-                rest = d.ranking[d.ranking["effect"] != name]
-                loo = str(rest.iloc[0]["effect"]) if len(rest) and bool(rest.iloc[0]["significant"]) else "unexplained"
-                top3 = d.localisation["features"]["feature"].head(3).tolist()
-                row = {
-                    "effect": name,
-                    "strength": strength,
-                    "seed": seed,
-                    "hidden_params": {k: hidden.get_params()[k] for k in cls.benchmark_ranges},
-                    "verdict": d.verdict,
-                    "named": bool(d.effects) and d.effects[0]["name"] == name,
-                    "top_ranked": str(d.ranking.iloc[0]["effect"]) == name,
-                    "true_shrinkage": float(ranking.loc[name, "shrinkage"]),
-                    "true_low": float(ranking.loc[name, "shrinkage_low"]),
-                    "best_other": str(rest.iloc[0]["effect"]) if len(rest) else "",
-                    "best_other_low": float(rest.iloc[0]["shrinkage_low"]) if len(rest) else np.nan,
-                    "shrinkage_mmd": float(d.measures.loc["mmd", "shrinkage"]),
-                    "shrinkage_auc": float(d.measures.loc["auc", "shrinkage"]),
-                    "baseline_mmd": float(d.measures.loc["mmd", "baseline"]),
-                    "baseline_auc": float(d.measures.loc["auc", "baseline"]),
-                    "param_error": _param_error(cls, ranking.loc[name, "params"], hidden.get_params(), sim_batch.fs),
-                    "loo_verdict": loo,
-                    "loo_flagged": loo == "unexplained",
-                    "located": _footprint(real_base, real, d.settings["features"], case_seed) in top3,
-                    "seconds": time.perf_counter() - t0,
-                }
-                rows.append(row)
-                if progress is not None:
-                    progress(row)
+    n_jobs = ensure_int("n_jobs", n_jobs, minimum=1)
+    specs = [(name, strength, seed) for name in names for strength in strengths for seed in seeds]
+    args = (sim_batch, real_base, measure, budget, n_boot, int(random_state))
+    if n_jobs == 1 or len(specs) < 2:
+        rows = []
+        for spec in specs:
+            rows.append(_run_case(*spec, *args))
+            if progress is not None:
+                progress(rows[-1])
+        return pd.DataFrame(rows)
+    from concurrent.futures import as_completed
+
+    from ..features._extract import _start_fork_pool
+
+    pool = _start_fork_pool(min(n_jobs, len(specs)))
+    try:
+        futures = {pool.submit(_run_case, *spec, *args): i for i, spec in enumerate(specs)}
+        rows = [None] * len(specs)
+        for fut in as_completed(futures):
+            rows[futures[fut]] = fut.result()
+            if progress is not None:
+                progress(rows[futures[fut]])
+    finally:
+        pool.shutdown(cancel_futures=True)
     return pd.DataFrame(rows)
+
+
+def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, random_state):
+    """One benchmark case: hide the effect, diagnose, score (a row of gap_benchmark's table)."""
+    cls = EFFECTS[name]
+    # the seed of a case depends on the effect's place in the library, not in 'effects'
+    case_seed = random_state * 1000 + seed * 10 + strength + 97 * list(EFFECTS).index(name)
+    t0 = time.perf_counter()
+    hidden = cls.random_instance(strength, random_state=case_seed)
+    real = hidden.apply(real_base, random_state=case_seed + 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        d = diagnose_gap(sim_batch, real, measure=measure, budget=budget, n_boot=n_boot, random_state=case_seed)
+    ranking = d.ranking.set_index("effect")
+    rest = d.ranking[d.ranking["effect"] != name]
+    loo = str(rest.iloc[0]["effect"]) if len(rest) and bool(rest.iloc[0]["significant"]) else "unexplained"
+    top3 = d.localisation["features"]["feature"].head(3).tolist()
+    return {
+        "effect": name,
+        "strength": strength,
+        "seed": seed,
+        "hidden_params": {k: hidden.get_params()[k] for k in cls.benchmark_ranges},
+        "verdict": d.verdict,
+        "named": bool(d.effects) and d.effects[0]["name"] == name,
+        "top_ranked": str(d.ranking.iloc[0]["effect"]) == name,
+        "true_shrinkage": float(ranking.loc[name, "shrinkage"]),
+        "true_low": float(ranking.loc[name, "shrinkage_low"]),
+        "best_other": str(rest.iloc[0]["effect"]) if len(rest) else "",
+        "best_other_low": float(rest.iloc[0]["shrinkage_low"]) if len(rest) else np.nan,
+        "shrinkage_mmd": float(d.measures.loc["mmd", "shrinkage"]),
+        "shrinkage_auc": float(d.measures.loc["auc", "shrinkage"]),
+        "baseline_mmd": float(d.measures.loc["mmd", "baseline"]),
+        "baseline_auc": float(d.measures.loc["auc", "baseline"]),
+        "param_error": _param_error(cls, ranking.loc[name, "params"], hidden.get_params(), sim_batch.fs),
+        "loo_verdict": loo,
+        "loo_flagged": loo == "unexplained",
+        "located": _footprint(real_base, real, d.settings["features"], case_seed) in top3,
+        "seconds": time.perf_counter() - t0,
+    }
 
 
 def summarise_benchmark(cases):

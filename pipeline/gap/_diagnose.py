@@ -267,8 +267,8 @@ def _combine(ranking, by_name, sim_batch, Xs0, Xr, names, feature_fn, measure, b
             before, after = _score(X_cur, Xr, measure, 0), _score(X_new, Xr, measure, 0)
             shrink, low, high = row["shrinkage"], row["shrinkage_low"], row["shrinkage_high"]
         else:
-            cal, eff, X_new, seed, batch_new = _calibrate(start, current, Xr, X_cur, feature_fn, measure, budget,
-                                                          None, rng)
+            cal, eff, X_new, seed, batch_new, _ = _calibrate(start, current, Xr, X_cur, feature_fn, measure, budget,
+                                                             None, rng)
             before, after, apply_seed = cal.score_before, cal.score_after, cal.apply_seed
             shrink = _shrinkage(before, after)
             low, high = shrinkage_interval(X_cur, X_new, Xr, measure, seed, n_boot, alpha, rng)
@@ -454,7 +454,7 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
     candidates = [_resolve_effect(e, "effects") for e in candidates]
     by_name = {type(e).__name__: e for e in candidates}
     ranking = rank_effects(candidates, sim_batch, F_real, feature_fn=feature_fn, measure=measure, budget=budget,
-                           n_boot=n_boot, min_shrinkage=min_shrinkage, alpha=alpha,
+                           n_boot=n_boot, min_shrinkage=min_shrinkage, alpha=alpha, real_batch=real_batch,
                            random_state=int(rng.integers(2**31 - 1)))
     combination, chosen, explained_batch, X_exp = _combine(
         ranking, by_name, sim_batch, Xs0, Xr, list(F_sim.columns), feature_fn, measure, budget, max_effects, max_candidates,

@@ -37,7 +37,14 @@ An effect is a class that
   lower bound is 0 but which a calibrator should search on a log scale;
 * optionally declares ``fit_params``: the parameters a calibrator fits by
   default (all of ``bounds`` when absent), e.g. ``TransmissionPath`` leaves
-  out ``direct_gain``, which only scales the level once ``gain`` is free.
+  out ``direct_gain``, which only scales the level once ``gain`` is free;
+* optionally overrides ``guess(sim_batch, real_batch)``: parameter values
+  estimated from the recording; keys in ``bounds`` give the calibrator one
+  more start, other keys (e.g. a measured pattern) are fixed on the effect
+  while its bounded parameters are fitted.  The default returns ``{}`` (no
+  guess); a guess never raises for data it cannot use but returns ``{}``,
+  since it is optional help.  ``real_batch`` may have ``fs=None`` (only
+  ``meta['samples_per_rev']`` known), ``sim_batch`` always has its ``fs``.
 
 ``Effect.apply(batch, *, random_state=None)`` validates the parameters against
 ``bounds`` (errors name the effect, the parameter, the range and the value),
@@ -387,6 +394,38 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
             value = float(rng.uniform(low, high))
             params[key] = round(value) if key in cls.integer_params else value
         return cls(**params)
+
+    def guess(self, sim_batch, real_batch):
+        """Parameter values estimated from the data; the default makes no guess.
+
+        A calibrator calls it before fitting: keys that are in ``bounds`` give
+        it one more start of its search, the other keys (e.g. a measured
+        per-tooth pattern) are set on the effect and stay fixed while its
+        bounded parameters are fitted.  It is optional help, so it never
+        raises for data it cannot use: it returns ``{}`` then.
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation the effect is to be added to; always has ``fs``.
+        real_batch : SignalBatch
+            The recording; may have ``fs=None`` when only
+            ``meta['samples_per_rev']`` is known.
+
+        Returns
+        -------
+        dict
+            Parameter name -> value, as ``set_params`` takes them; ``{}`` here.
+
+        Examples
+        --------
+        >>> from pipeline.simulate import demo_signals
+        >>> from pipeline.gap import AdditiveNoise
+        >>> batch = demo_signals(n_sets=1)
+        >>> AdditiveNoise().guess(batch, batch)
+        {}
+        """
+        return {}
 
     def _check_params(self):
         name = type(self).__name__
@@ -840,7 +879,9 @@ class SensorBandLimit(Effect):
         Order of the Butterworth anti-alias filter.
     """
 
-    bounds = {"cutoff": (0.01, 1.0), "clip_level": (0.01, 1.0), "bits": (2, 24), "filter_order": (1, 16)}
+    # bits from 6: a coarser quantiser adds what is indistinguishable from white noise (AdditiveNoise models
+    # that), and no vibration acquisition chain has fewer effective bits
+    bounds = {"cutoff": (0.01, 1.0), "clip_level": (0.01, 1.0), "bits": (6, 24), "filter_order": (1, 16)}
     integer_params = ("bits", "filter_order")
     benchmark_ranges = {
         "cutoff": ((0.5, 0.6), (0.3, 0.4), (0.15, 0.25)),
@@ -906,6 +947,13 @@ class ToothProfileErrors(Effect):
     ``relief`` option and the fault options of
     :func:`pipeline.simulate.generate_batch`.
 
+    A real gear has one fixed error pattern: ``amplitude_errors`` and
+    ``spacing_errors`` fix the *shape* of the pattern (one error per tooth,
+    tooth 0 first, tooth 0 meshing from the signal start), which is centred
+    and scaled to ``amplitude_rms`` / ``spacing_rms`` exactly as a random draw
+    is, so the RMS values stay the scale a calibrator fits.  :meth:`guess`
+    measures both patterns from a recording.
+
     Parameters
     ----------
     amplitude_rms : float, default=0.05
@@ -913,6 +961,13 @@ class ToothProfileErrors(Effect):
     spacing_rms : float, default=0.05
         RMS of the timing (spacing) errors of the teeth, in rad of mesh phase
         (2 pi is one tooth pitch).
+    amplitude_errors : sequence of float of length z1, optional
+        Shape of the amplitude errors, tooth 0 first (any scale and offset:
+        only the centred shape is used; all equal gives zero errors).  None
+        (default): drawn at random at every ``apply``.  Not fitted (not in
+        ``bounds``).
+    spacing_errors : sequence of float of length z1, optional
+        The same for the timing errors.
     """
 
     bounds = {"amplitude_rms": (0.0, 0.5), "spacing_rms": (0.0, 1.0)}
@@ -921,16 +976,49 @@ class ToothProfileErrors(Effect):
         "spacing_rms": ((0.01, 0.03), (0.05, 0.1), (0.15, 0.25)),
     }
 
-    def __init__(self, amplitude_rms=0.05, spacing_rms=0.05):
+    def __init__(self, amplitude_rms=0.05, spacing_rms=0.05, amplitude_errors=None, spacing_errors=None):
         self.amplitude_rms = amplitude_rms
         self.spacing_rms = spacing_rms
+        self.amplitude_errors = amplitude_errors
+        self.spacing_errors = spacing_errors
 
     @staticmethod
-    def _errors(rng, z1, rms):
-        """z1 per-tooth errors, centred and scaled to an RMS of ``rms``."""
+    def _errors(rng, z1, rms, shape=None):
+        """z1 per-tooth errors, centred and scaled to an RMS of ``rms``.
+
+        Drawn from ``rng``, or of the given ``shape`` (float array of shape
+        (z1,)); the draw is made either way, so fixing one pattern leaves the
+        random draw of the other as it was.
+        """
         e = rng.standard_normal(z1)
+        if shape is not None:
+            e = shape - shape.mean()
+            ms = np.mean(e * e)
+            return e * (rms / np.sqrt(ms)) if ms > 0 else np.zeros(z1)
         e -= e.mean()
         return e * (rms / np.sqrt(np.mean(e * e)))
+
+    def _shape(self, key, z1):
+        """The given pattern ``key`` as a float array of shape (z1,), or None when it is drawn."""
+        value = getattr(self, key)
+        if value is None:
+            return None
+        name = type(self).__name__
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"{name}: {key!r} must be a sequence of numbers (one error per tooth) or None, got {value!r}."
+            ) from None
+        if arr.ndim != 1 or arr.size != z1:
+            got = f"{arr.size} values" if arr.ndim == 1 else f"an array of shape {arr.shape}"
+            raise ParameterError(
+                f"{name}: {key!r} must hold one error per tooth of the input gear, z1 = {z1}, but has {got}; "
+                f"give {z1} values (tooth 0 first) or None for a random draw."
+            )
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"{name}: {key!r} must hold finite values, got {value!r}.")
+        return arr
 
     @staticmethod
     def _interpolate(values, u):
@@ -942,6 +1030,213 @@ class ToothProfileErrors(Effect):
         j = np.mod(j.astype(np.int64), z1)
         return values[j] * (1 - w) + values[np.mod(j + 1, z1)] * w
 
+    # guess: at most this many mesh harmonics, and only those whose phase-modulation index h * spacing_rms
+    # stays below this (rad): beyond it the band of +-z1/2 orders truncates the phase modulation and the
+    # truncation leaks into the amplitude estimate (both found on benchmark-like simulations)
+    _GUESS_HARMONICS = 5
+    _GUESS_MAX_INDEX = 0.75
+    # the (condition, class) columns of the diagnosis (see check_compatible): synchronous averages per group
+    _GUESS_GROUPS = ("condition", "severity")
+
+    def guess(self, sim_batch, real_batch):
+        """The recording's per-tooth errors relative to the simulation, by mesh-harmonic demodulation.
+
+        McFadden's amplitude and phase demodulation of the meshing vibration
+        [1]_, done on both batches and compared:
+
+        1. every signal (channel 0) is resampled to the input-shaft angle at
+           its nominal constant speed (:func:`~pipeline.gap.gap_features`'s
+           angle domain, ``S`` samples per revolution: the largest multiple of
+           ``2 z1`` not above the input samples per revolution, so that tooth
+           centres fall on samples) and averaged synchronously over its
+           revolutions; the angle origin is the signal start, as in ``apply``;
+        2. mesh harmonic h is band-passed in the order domain (orders
+           ``h z1 -+ z1/2``, the edge bins at half weight) and shifted to order
+           0: ``d_i(theta) = A_i(theta) exp(i phi_i(theta))``, whose mean is the
+           mesh line ``m_i``;
+        3. per (``meta['condition']``, ``meta['severity']``) group present on
+           both sides (the columns each meta holds; all signals when none is
+           shared) the common modulation ``M = sum conj(m_i) d_i / sum |m_i|**2``
+           is taken on each side (signals keep their own mesh phase, which the
+           simulator draws at random), and the ratio ``R = M_real / M_sim``
+           gives the amplitude error ``|R| - 1`` and the timing error
+           ``unwrap(angle R) / h``; groups are combined weighted by the
+           smaller side's number of signals;
+        4. the harmonics are combined with inverse-variance weights (variance
+           from the scatter of the signals about ``M``; the timing estimate of
+           harmonic h has ``h**2`` less), using harmonics 1 to
+           ``min(5, 0.75 / spacing_rms)`` with ``spacing_rms`` estimated first
+           from harmonics 1 and 2, and only those whose band lies below order
+           ``0.4 S``;
+        5. the errors are read at the tooth centres ``u = j + 1/2`` and
+           corrected for the low-pass of the band and of the raised-cosine
+           interpolation, ``sinc(2 k / z1) / (1 - 4 k**2 / z1**2)`` at shaft
+           order k (1 at k = 0, 1/2 at z1/2), in the DFT over the teeth; then
+           centred.
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation the effect is to be added to (``fs`` and
+            ``meta['speed_hz']``, or ``meta['samples_per_rev']``).
+        real_batch : SignalBatch
+            The recording; ``fs`` may be None when ``meta['samples_per_rev']``
+            is given.  Both need ``meta['z1']`` (or ``mesh_hz`` and
+            ``speed_hz``), the same single z1.
+
+        Returns
+        -------
+        dict
+            ``'amplitude_errors'`` (tuple of z1 floats, relative amplitude),
+            ``'spacing_errors'`` (tuple of z1 floats, rad of mesh phase), both
+            tooth 0 first and centred, and their RMS values
+            ``'amplitude_rms'``, ``'spacing_rms'`` (floats clipped into
+            ``bounds``).  ``{}`` when z1 or the samples per revolution cannot
+            be found, the batches disagree on z1, the signals are too short
+            (the angle domain needs 2 whole revolutions after its margin,
+            about 3 revolutions of signal), the angle resolution cannot hold
+            the first mesh harmonic's band, or the mesh line is absent.
+
+        Notes
+        -----
+        On 12 signals of about 6 revolutions a side (``model='1dof'``, two
+        classes), with errors of RMS 0.1 and 0.08 rad, the guessed patterns
+        correlate with the true ones at r = 0.98 to 0.995 (amplitude) and
+        0.999 (timing); the RMS values lie within 15 % (amplitude, biased up
+        by the scatter, about 0.013 on a recording without errors) and 3 %
+        (timing).  Timing errors of 0.5 rad or more leak into the amplitude
+        estimate (only harmonic 1 is usable and its phase modulation spreads
+        beyond the band).  The recordings must share the angle origin of the
+        pattern (a gear whose record starts at another tooth in every signal
+        averages out); the simulation need not (its mesh phase is taken out
+        per signal).
+
+        References
+        ----------
+        .. [1] McFadden, P. D. (1986). Detecting fatigue cracks in gears by
+           amplitude and phase demodulation of the meshing vibration. Journal of
+           Vibration, Acoustics, Stress, and Reliability in Design, 108(2), 165-170.
+        """
+        from ..io import SignalBatch
+        from ._features import input_samples_per_rev
+
+        validate_type("sim_batch", sim_batch, SignalBatch)
+        validate_type("real_batch", real_batch, SignalBatch)
+        name = type(self).__name__
+        try:
+            z_sim, z_real = np.unique(_tooth_count(sim_batch, name)), np.unique(_tooth_count(real_batch, name))
+            spr_in = min(input_samples_per_rev(sim_batch).min(), input_samples_per_rev(real_batch).min())
+        except (ParameterError, KeyError, ValueError, TypeError):  # no z1 or angle, malformed or empty meta
+            return {}
+        if z_sim.size != 1 or z_real.size != 1 or z_sim[0] != z_real[0]:
+            return {}
+        z1 = int(z_sim[0])
+        spr = int(2 * z1 * np.floor(spr_in / (2 * z1)))
+        # harmonic h's band must lie below the anti-alias pass band of the resampling, 0.4 spr
+        n_max = min(self._GUESS_HARMONICS, int(np.floor(0.4 * spr / z1 - 0.5))) if spr > 0 else 0
+        if n_max < 1:
+            return {}
+        try:
+            sim_bb = self._mesh_baseband(sim_batch, z1, spr, n_max)
+            real_bb = self._mesh_baseband(real_batch, z1, spr, n_max)
+        except ParameterError:  # too short for the angle domain
+            return {}
+        groups = self._groups(sim_batch.meta, real_batch.meta)
+        with np.errstate(all="ignore"):
+            _, tau = self._tooth_patterns(sim_bb, real_bb, groups, z1, min(2, n_max))
+            tau_rms = np.sqrt(np.mean(tau * tau))
+            if not np.isfinite(tau_rms):
+                return {}
+            n_harm = int(np.clip(np.floor(self._GUESS_MAX_INDEX / max(tau_rms, 1e-12)), 1, n_max))
+            amp, tau = self._tooth_patterns(sim_bb, real_bb, groups, z1, n_harm)
+        if not (np.all(np.isfinite(amp)) and np.all(np.isfinite(tau))):
+            return {}
+        (a_low, a_high), (s_low, s_high) = self.bounds["amplitude_rms"], self.bounds["spacing_rms"]
+        return {
+            "amplitude_errors": tuple(float(v) for v in amp),
+            "spacing_errors": tuple(float(v) for v in tau),
+            "amplitude_rms": float(np.clip(np.sqrt(np.mean(amp * amp)), a_low, a_high)),
+            "spacing_rms": float(np.clip(np.sqrt(np.mean(tau * tau)), s_low, s_high)),
+        }
+
+    @staticmethod
+    def _mesh_baseband(batch, z1, samples_per_rev, n_harmonics):
+        """Mesh harmonics 1 .. n_harmonics of every signal's synchronous average, shifted to order 0.
+
+        Returns
+        -------
+        d : complex ndarray of shape (n_signals, n_harmonics, samples_per_rev)
+            ``A(theta) exp(i phi(theta))`` of each harmonic over one revolution
+            (orders ``h z1 -+ z1/2`` moved to ``-+ z1/2``).
+        m : complex ndarray of shape (n_signals, n_harmonics)
+            The mesh lines (order ``h z1``), the mean of ``d`` over the revolution.
+
+        Raises
+        ------
+        ParameterError
+            If the signals are too short for the angle domain.
+        """
+        from ..order import time_synchronous_average
+        from ._features import _angle_domain, _channel, input_samples_per_rev
+
+        xa = _angle_domain(_channel(batch, 0), input_samples_per_rev(batch), samples_per_rev)
+        tsa, _ = time_synchronous_average(xa, samples_per_rev)
+        spec = np.fft.fft(tsa, axis=-1) / samples_per_rev  # complex amplitude at each integer order
+        k = np.arange(-(z1 // 2), z1 // 2 + 1)
+        w = np.ones(k.size)
+        if z1 % 2 == 0:  # orders h z1 -+ z1/2 lie halfway to the neighbouring harmonics: share them
+            w[0] = w[-1] = 0.5
+        base = np.zeros((tsa.shape[0], n_harmonics, samples_per_rev), dtype=complex)
+        for i, h in enumerate(range(1, n_harmonics + 1)):
+            np.add.at(base, (slice(None), i, np.mod(k, samples_per_rev)), w * spec[:, h * z1 + k])
+        return np.fft.ifft(base, axis=-1) * samples_per_rev, base[..., 0]
+
+    @classmethod
+    def _groups(cls, meta_sim, meta_real):
+        """Boolean row masks (sim, real) of the groups of ``_GUESS_GROUPS`` values both metas hold."""
+        cols = [c for c in cls._GUESS_GROUPS if c in meta_sim.columns and c in meta_real.columns]
+        key_s = list(zip(*(meta_sim[c] for c in cols))) if cols else [()] * len(meta_sim)
+        key_r = list(zip(*(meta_real[c] for c in cols))) if cols else [()] * len(meta_real)
+        shared = sorted(set(key_s) & set(key_r), key=str)
+        if not shared:
+            return [(np.ones(len(key_s), dtype=bool), np.ones(len(key_r), dtype=bool))]
+        return [(np.array([k == g for k in key_s]), np.array([k == g for k in key_r])) for g in shared]
+
+    @staticmethod
+    def _modulation(d, m):
+        """Common modulation ``M`` (n_harmonics, S) of signals ``d`` with lines ``m``, and its variance per harmonic."""
+        power = np.sum(np.abs(m) ** 2, axis=0)
+        M = np.sum(np.conj(m)[..., None] * d, axis=0) / power[:, None]
+        # scatter of the signals about their common modulation (additive noise, the simulator's own
+        # modulation at each signal's random mesh phase), then the variance of the weighted mean
+        sigma2 = np.sum(np.abs(d - m[..., None] * M) ** 2, axis=0).mean(axis=-1) / max(len(m) - 1, 1)
+        return M, sigma2 / power
+
+    def _tooth_patterns(self, sim_bb, real_bb, groups, z1, n_harmonics):
+        """Per-tooth amplitude and timing errors, float arrays of shape (z1,), centred (steps 3-5 of ``guess``)."""
+        (d_s, m_s), (d_r, m_r) = sim_bb, real_bb
+        ratio, var, total = 0.0, 0.0, 0
+        for rows_s, rows_r in groups:
+            M_s, v_s = self._modulation(d_s[rows_s, :n_harmonics], m_s[rows_s, :n_harmonics])
+            M_r, v_r = self._modulation(d_r[rows_r, :n_harmonics], m_r[rows_r, :n_harmonics])
+            n = min(rows_s.sum(), rows_r.sum())
+            ratio, var, total = ratio + n * M_r / M_s, var + n**2 * (v_s + v_r), total + n
+        ratio, var = ratio / total, np.maximum(var / total**2, 1e-300)
+        h = np.arange(1, n_harmonics + 1)
+        amp = np.abs(ratio) - 1
+        tau = np.unwrap(np.angle(ratio), axis=-1) / h[:, None]
+        amp = np.sum(amp / var[:, None], axis=0) / np.sum(1 / var)
+        tau = np.sum(tau * (h**2 / var)[:, None], axis=0) / np.sum(h**2 / var)
+        spr = amp.size
+        centres = (2 * np.arange(z1) + 1) * (spr // (2 * z1))
+        k = np.abs(np.fft.fftfreq(z1, 1 / z1)) / z1  # shaft order / z1 of each DFT bin over the teeth
+        gain = np.where(np.isclose(k, 0.5), 0.5, np.sinc(2 * k) / np.where(np.isclose(k, 0.5), 1.0, 1 - 4 * k**2))
+        out = []
+        for pattern in (amp[centres], tau[centres]):
+            pattern = np.real(np.fft.ifft(np.fft.fft(pattern) / gain))
+            out.append(pattern - pattern.mean())
+        return tuple(out)
+
     def _apply(self, x, batch, rng):
         name = type(self).__name__
         theta, speed = _shaft_angle(batch, name)
@@ -951,8 +1246,10 @@ class ToothProfileErrors(Effect):
         a = np.zeros(theta.shape)
         tau = np.zeros(theta.shape)
         for z1 in np.unique(z):
-            amp_err = np.maximum(self._errors(rng, int(z1), self.amplitude_rms), -0.9)
-            time_err = self._errors(rng, int(z1), self.spacing_rms)
+            z1 = int(z1)
+            amp_err = np.maximum(self._errors(rng, z1, self.amplitude_rms, self._shape("amplitude_errors", z1)),
+                                 -0.9)
+            time_err = self._errors(rng, z1, self.spacing_rms, self._shape("spacing_errors", z1))
             rows = z == z1
             u = theta[rows] * z1 / (2 * np.pi)
             a[rows] = self._interpolate(amp_err, u)

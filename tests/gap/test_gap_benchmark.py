@@ -68,3 +68,9 @@ def test_errors(batches):
         gap_benchmark(*batches, effects=["NoSuchEffect"])
     with pytest.raises(ParameterError, match="strengths"):
         gap_benchmark(*batches, effects=["AdditiveNoise"], strengths=(4,))
+
+
+def test_parallel_cases_give_the_serial_table(batches, cases):
+    parallel = gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20, n_jobs=2)
+    cols = ["effect", "verdict", "shrinkage_mmd", "shrinkage_auc", "param_error", "loo_verdict"]
+    assert parallel[cols].equals(cases[cols])

@@ -133,3 +133,27 @@ def test_errors(sim, real):
         calibrate_effect(AdditiveNoise(), sim, real, feature_fn=None)
     with pytest.raises(ParameterError, match="at least 1"):
         calibrate_effect(AdditiveNoise(), sim, real, feature_fn=cheap_features, budget=0)
+
+
+def test_emulator_finds_the_narrow_basin_of_a_shaft_modulation():
+    """Depths and phase of a shaft modulation: in recorded standard deviations the basin of the true
+    parameters is a few hundredths of the box wide.  With 80 evaluations the emulator found it from
+    every one of 4 seeds (gap left 0.1-5 %, am1 within 0.004); Nelder-Mead from the best
+    Latin-hypercube point left 75-84 % of the gap at 40 evaluations."""
+    import functools
+
+    from pipeline.gap import ShaftModulation
+    from pipeline.gap._benchmark import benchmark_batches
+    from pipeline.gap._features import gap_features, input_samples_per_rev, max_revs
+
+    config = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],
+              "model": "1dof", "warmup": 0.005}
+    sim, base = benchmark_batches(config)
+    spr = input_samples_per_rev(sim)
+    ff = functools.partial(gap_features, z1=20, samples_per_rev=int(0.9 * spr.min()),
+                           n_revs=max_revs(sim.n_samples, spr), n_floor_bands=8)
+    hidden = ShaftModulation(am1=0.447, am2=0.154, pm1=0.528, pm2=0.0, phase=2.04)
+    real = ff(hidden.apply(base, random_state=1)).to_numpy()
+    cal = calibrate_effect(ShaftModulation(), sim, real, feature_fn=ff, budget=80, random_state=0)
+    assert cal.score_after < 0.15 * cal.score_before
+    assert abs(cal.params["am1"] - 0.447) < 0.02

@@ -234,7 +234,7 @@ def test_sensor_band_limit_clipping_and_quantisation(noise_batch):
     np.testing.assert_allclose(np.abs(y).max(-1), 0.5 * peak, rtol=1e-5)
     inside = np.abs(x) < 0.45 * peak[:, None]
     np.testing.assert_allclose(y[inside], x[inside], atol=1e-5)
-    for bits in (3, 6):
+    for bits in (6, 8):
         q = SensorBandLimit(cutoff=0.8, clip_level=0.7, bits=bits).apply(noise_batch).signals
         assert all(len(np.unique(row)) <= 2**bits for row in q)
         assert len(np.unique(q[0])) > 2 ** (bits - 1)

@@ -44,10 +44,10 @@ def test_fit_params_leave_out_the_level_only_parameter():
 def test_integers_get_equal_shares_of_the_box():
     c = _coord(param_space(SensorBandLimit()), "bits")
     assert c.integer
-    values = [c.value(u) for u in np.linspace(0, 1, 2301)]
+    values = [c.value(u) for u in np.linspace(0, 1, 1901)]
     assert all(isinstance(v, int) for v in values)
-    counts = np.bincount(values)[2:]
-    assert len(counts) == 23 and counts.min() > 0.9 * counts.max()  # 2..24, about 100 hits each
+    counts = np.bincount(values)[6:]
+    assert len(counts) == 19 and counts.min() > 0.9 * counts.max()  # 6..24, about 100 hits each
 
 
 def test_sequences_get_one_coordinate_per_element():

@@ -1,0 +1,220 @@
+"""Data-driven guesses of effects: ``Effect.guess`` and the measured per-tooth pattern of ``ToothProfileErrors``.
+
+The 'recording' is an independent simulation (the benchmark's base: another seed of the same grid) with
+profile errors of a known pattern; the guess demodulates the mesh harmonics of both sides and must find that
+pattern, so that the simulation with the guessed gear matches the recording far better than with another,
+random gear of the same RMS.
+"""
+import dataclasses
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+
+from pipeline._validation import ParameterError
+from pipeline.gap import (
+    AdditiveNoise,
+    Effect,
+    ToothProfileErrors,
+    gap_features,
+    gap_score,
+)
+from pipeline.gap._benchmark import benchmark_batches
+from pipeline.io import REQUIRED_META, SignalBatch
+
+# the small benchmark grid of test_gap_benchmark: 12 signals a side (2 classes), about 6 revolutions each
+SMALL = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],
+         "model": "1dof", "warmup": 0.005}
+Z1 = 20  # the simulator's default input gear
+A_RMS, S_RMS = 0.1, 0.08
+KEYS = {"amplitude_errors", "spacing_errors", "amplitude_rms", "spacing_rms"}
+
+
+@pytest.fixture(scope="module")
+def batches():
+    return benchmark_batches(SMALL, seed=0)
+
+
+@pytest.fixture(scope="module")
+def pattern():
+    rng = np.random.default_rng(11)
+    return tuple(rng.standard_normal(Z1)), tuple(rng.standard_normal(Z1))
+
+
+@pytest.fixture(scope="module")
+def recording(batches, pattern):
+    _, real_base = batches
+    A, T = pattern
+    return ToothProfileErrors(A_RMS, S_RMS, amplitude_errors=A, spacing_errors=T).apply(real_base, random_state=1)
+
+
+@pytest.fixture(scope="module")
+def guessed(batches, recording):
+    sim, _ = batches
+    return ToothProfileErrors().guess(sim, recording)
+
+
+def _centred(v):
+    v = np.asarray(v, dtype=float)
+    return v - v.mean()
+
+
+def _rms(v):
+    return float(np.sqrt(np.mean(np.square(v))))
+
+
+def _without_fs(batch):
+    """The batch as a GFD recording: fs unknown, samples per revolution and z1 in the meta."""
+    meta = batch.meta.copy()
+    meta["samples_per_rev"] = float(batch.fs) / meta["speed_hz"]
+    meta["z1"] = Z1
+    meta["speed_hz"] = np.nan
+    meta["mesh_hz"] = np.nan
+    return dataclasses.replace(batch, fs=None, meta=meta, speed=None, tach=None)
+
+
+def _tone_batch(n_samples=4096, fs=20480.0, shaft=30.0, n=2):
+    """A pure mesh tone at z1 = 20 of a 30 Hz shaft, 2 signals."""
+    t = np.arange(n_samples) / fs
+    signals = np.tile(np.cos(2 * np.pi * Z1 * shaft * t), (n, 1)).astype(np.float32)
+    meta = pd.DataFrame({c: [0] * n for c in REQUIRED_META})
+    meta["signal_id"] = [f"s{i}" for i in range(n)]
+    meta["recording_id"] = [f"r{i}" for i in range(n)]
+    meta["speed_hz"] = shaft
+    meta["mesh_hz"] = Z1 * shaft
+    return SignalBatch(signals=signals, fs=fs, meta=meta)
+
+
+# ------------------------------------------------------------------ (a) the pattern is recovered
+def test_guess_recovers_the_tooth_pattern(guessed, pattern):
+    A, T = pattern
+    assert set(guessed) == KEYS
+    assert len(guessed["amplitude_errors"]) == len(guessed["spacing_errors"]) == Z1
+    assert all(isinstance(v, float) for v in guessed["amplitude_errors"] + guessed["spacing_errors"])
+    # measured over 5 benchmark seeds: r >= 0.97 (amplitude), >= 0.999 (timing); RMS within 10 %
+    assert np.corrcoef(guessed["amplitude_errors"], _centred(A))[0, 1] > 0.9
+    assert np.corrcoef(guessed["spacing_errors"], _centred(T))[0, 1] > 0.9
+    assert guessed["amplitude_rms"] == pytest.approx(A_RMS, rel=0.25)
+    assert guessed["spacing_rms"] == pytest.approx(S_RMS, rel=0.25)
+    # the errors are centred and their RMS is the one returned
+    assert abs(np.mean(guessed["amplitude_errors"])) < 1e-12
+    assert _rms(guessed["amplitude_errors"]) == pytest.approx(guessed["amplitude_rms"])
+    json.dumps(guessed)  # plain floats, as the calibrator's record needs
+
+
+def test_guess_works_on_a_recording_of_unknown_fs(batches, recording, guessed):
+    sim, _ = batches
+    g = ToothProfileErrors().guess(sim, _without_fs(recording))
+    assert set(g) == KEYS
+    np.testing.assert_allclose(g["amplitude_errors"], guessed["amplitude_errors"], atol=1e-6)
+    np.testing.assert_allclose(g["spacing_errors"], guessed["spacing_errors"], atol=1e-6)
+
+
+def test_guess_of_a_plain_recording_is_small(batches):
+    """No profile errors added: what the guess finds is the two simulations' scatter, far below 0.1."""
+    g = ToothProfileErrors().guess(*batches)
+    assert g["amplitude_rms"] < 0.03 and g["spacing_rms"] < 0.02
+
+
+# ------------------------------------------------------------------ (b) the guessed gear closes the gap
+def test_guessed_gear_matches_the_recording_far_better_than_a_random_one(batches, recording, guessed):
+    sim, _ = batches
+    F_real = gap_features(recording)
+    baseline = gap_score(gap_features(sim), F_real)
+    with_guess = gap_score(gap_features(ToothProfileErrors(**guessed).apply(sim, random_state=0)), F_real)
+    random_gears = [
+        gap_score(gap_features(ToothProfileErrors(A_RMS, S_RMS).apply(sim, random_state=seed)), F_real)
+        for seed in range(3)
+    ]
+    # measured over 5 benchmark seeds: the best of 5 random gears is still 7.8 to 300 times worse
+    assert min(random_gears) > 3 * with_guess
+    assert with_guess < 0.1 * baseline
+
+
+# ------------------------------------------------------------------ (c) explicit patterns
+def test_explicit_errors_of_the_wrong_length_are_refused():
+    batch = _tone_batch()
+    with pytest.raises(ParameterError, match=r"'amplitude_errors' must hold one error per tooth.*z1 = 20.*19"):
+        ToothProfileErrors(amplitude_errors=[0.1] * 19).apply(batch)
+    with pytest.raises(ParameterError, match=r"'spacing_errors'.*z1 = 20.*21"):
+        ToothProfileErrors(spacing_errors=np.zeros(21)).apply(batch)
+    with pytest.raises(ParameterError, match="'spacing_errors' must hold finite values"):
+        ToothProfileErrors(spacing_errors=[np.nan] * Z1).apply(batch)
+    with pytest.raises(ParameterError, match="'amplitude_errors' must be a sequence of numbers"):
+        ToothProfileErrors(amplitude_errors=["a"] * Z1).apply(batch)
+
+
+def test_explicit_errors_scale_like_the_random_draw():
+    batch = _tone_batch()
+    rng = np.random.default_rng(5)
+    drawn_a, drawn_t = rng.standard_normal(Z1), rng.standard_normal(Z1)  # the effect's draws for seed 5
+    random = ToothProfileErrors(0.1, 0.08).apply(batch, random_state=5)
+    # the same shapes given (at another scale and offset) give the same gear, bit for bit
+    given = ToothProfileErrors(0.1, 0.08, amplitude_errors=tuple(3 * drawn_a + 1), spacing_errors=drawn_t)
+    np.testing.assert_array_equal(given.apply(batch, random_state=99).signals, random.signals)
+    # one given, the other still random, with the draw of the same seed
+    half = ToothProfileErrors(0.1, 0.08, amplitude_errors=tuple(drawn_a)).apply(batch, random_state=5)
+    np.testing.assert_array_equal(half.signals, random.signals)
+    other = ToothProfileErrors(0.1, 0.08, amplitude_errors=tuple(drawn_a)).apply(batch, random_state=6)
+    assert not np.array_equal(other.signals, random.signals)
+    # an all-zero (or constant) pattern gives zero errors
+    flat = ToothProfileErrors(0.1, 0.0, amplitude_errors=[0.0] * Z1).apply(batch, random_state=0)
+    np.testing.assert_array_equal(flat.signals, batch.signals)
+    flat = ToothProfileErrors(0.0, 0.1, spacing_errors=[2.0] * Z1).apply(batch, random_state=0)
+    np.testing.assert_allclose(flat.signals, batch.signals, atol=1e-6)
+
+
+# ------------------------------------------------------------------ (d) no guess
+def test_base_class_makes_no_guess(batches):
+    sim, real = batches
+    assert AdditiveNoise().guess(sim, real) == {}
+
+    class Plain(Effect):
+        bounds = {}
+
+        def _apply(self, x, batch, rng):
+            return x
+
+    assert Plain().guess(sim, real) == {}
+
+
+def test_guess_returns_nothing_for_data_it_cannot_use(batches):
+    sim, real = batches
+    effect = ToothProfileErrors()
+
+    def cut(batch, n):
+        return dataclasses.replace(batch, signals=batch.signals[..., :n], speed=batch.speed[:, :n])
+
+    assert effect.guess(sim, cut(real, 500)) == {}  # shorter than one revolution (~675 samples)
+    assert effect.guess(cut(sim, 500), real) == {}
+    no_z1 = real.meta.assign(mesh_hz=np.nan)
+    assert effect.guess(sim, dataclasses.replace(real, meta=no_z1)) == {}
+    other_gear = real.meta.assign(z1=23)
+    assert effect.guess(sim, dataclasses.replace(real, meta=other_gear)) == {}
+    no_angle = dataclasses.replace(real, fs=None, speed=None)  # neither fs nor samples_per_rev
+    assert effect.guess(sim, no_angle) == {}
+    silent = dataclasses.replace(real, signals=np.zeros_like(real.signals))  # no mesh line to demodulate
+    assert effect.guess(sim, silent) == {}
+    with pytest.raises(TypeError):
+        effect.guess(sim, real.signals)  # not a batch: a programming error, not data
+
+
+# ------------------------------------------------------------------ (e) sklearn parameters
+def test_clone_and_params_round_trip_with_patterns(guessed):
+    effect = ToothProfileErrors(0.1, 0.08, amplitude_errors=guessed["amplitude_errors"],
+                                spacing_errors=np.asarray(guessed["spacing_errors"]))
+    params = effect.get_params()
+    assert params["amplitude_errors"] is guessed["amplitude_errors"]
+    twin = clone(effect)
+    np.testing.assert_array_equal(twin.amplitude_errors, guessed["amplitude_errors"])
+    np.testing.assert_array_equal(twin.spacing_errors, guessed["spacing_errors"])
+    fresh = ToothProfileErrors().set_params(**guessed)
+    assert fresh.get_params() == guessed
+    assert ToothProfileErrors(**ToothProfileErrors().get_params()).get_params() == ToothProfileErrors().get_params()
+    # recorded in the batch's info as plain lists (JSON-writable)
+    out = fresh.apply(_tone_batch(), random_state=0)
+    record = out.info["effects"][-1]["params"]
+    assert record["amplitude_errors"] == list(guessed["amplitude_errors"])
+    json.dumps(out.info["effects"])
