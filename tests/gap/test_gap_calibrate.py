@@ -139,7 +139,7 @@ def test_emulator_finds_the_narrow_basin_of_a_shaft_modulation():
     """Depths and phase of a shaft modulation: in recorded standard deviations the basin of the true
     parameters is a few hundredths of the box wide.  With 80 evaluations the emulator found it from
     every one of 4 seeds (gap left 0.1-5 %, am1 within 0.004); Nelder-Mead from the best
-    Latin-hypercube point left 75-84 % of the gap at 40 evaluations."""
+    Latin-hypercube point left 68-76 % of the gap with the same 80 evaluations."""
     import functools
 
     from pipeline.gap import ShaftModulation
