@@ -178,12 +178,14 @@ def _standardise(Xs, Xr):
     return (Xs - mean) / std, (Xr - mean) / std
 
 
-def _mmd_fixed(Zs, Zr, sigma):
+def _mmd_fixed(Zs, Zr, sigma, units=None):
     Z = np.vstack([Zs, Zr])
     D2 = cdist(Z, Z, "sqeuclidean")
     a = np.zeros(len(Z), dtype=bool)
     a[: len(Zs)] = True
-    return float(np.mean([_mmd2_unbiased(np.exp(-D2 / (2 * (s * sigma) ** 2)), a) for s in _BANDWIDTH_SCALES]))
+    same = None if units is None else units[:, None] == units[None, :]
+    return float(np.mean([_mmd2_unbiased(np.exp(-D2 / (2 * (s * sigma) ** 2)), a, same)
+                          for s in _BANDWIDTH_SCALES]))
 
 
 def _real_bandwidth(Zr):
@@ -222,18 +224,38 @@ def new_gaps(Xs0, Xs1, Xr, names=None):
     return [names[i] if names is not None else int(i) for i in idx]
 
 
-def _score(Xs, Xr, measure, seed):
-    """gap_score on validated tables (no checks)."""
+def _score(Xs, Xr, measure, seed, rows=None):
+    """gap_score on validated tables (no checks).
+
+    ``rows``: for a bootstrap resample, the original row indices ``(of Xs, of Xr)``
+    of the resampled rows, so that the MMD leaves out pairs of copies of one row.
+    """
     Zs, Zr = _standardise(Xs, Xr)
     if measure == "mmd":
         Zs, Zr = _compress(Zs), _compress(Zr)
-        return _mmd_fixed(Zs, Zr, _real_bandwidth(Zr))
+        units = None if rows is None else np.concatenate([rows[0], len(Xs) + np.asarray(rows[1])])
+        return _mmd_fixed(Zs, Zr, _real_bandwidth(Zr), units)
     if measure == "wasserstein":
         return _mean_wasserstein(_compress(Zs), _compress(Zr))
     cv = int(min(5, len(Zs), len(Zr)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         return domain_classifier_auc(Zs, Zr, cv=cv, random_state=seed).auc - 0.5
+
+
+def bootstrap_rows(stat, n_sim, n_real, n_boot, alpha, rng):
+    """Percentile interval of ``stat(i_sim, i_real)`` over resamples of the rows of both tables.
+
+    ``stat`` gets the resampled row indices of each side (pass them on to
+    :func:`_score` as ``rows``).  Returns ``(low, high)``; NaN when fewer than
+    half of the replicates are finite.
+    """
+    reps = np.array([stat(rng.integers(0, n_sim, n_sim), rng.integers(0, n_real, n_real)) for _ in range(n_boot)])
+    reps = reps[np.isfinite(reps)]
+    if len(reps) < max(1, n_boot // 2):
+        return np.nan, np.nan
+    low, high = np.percentile(reps, [100 * alpha / 2, 100 * (1 - alpha / 2)])
+    return float(low), float(high)
 
 
 def gap_score(sim_features, real_features, *, measure="mmd", random_state=0):
@@ -541,17 +563,14 @@ def shrinkage_interval(Xs0, Xs1, Xr, measure, seed, n_boot, alpha, rng):
 
     Returns ``(low, high)``, NaN when there is no gap to remove.
     """
-    from ._measures import bootstrap_ci
-
     if not np.isfinite(_shrinkage(_score(Xs0, Xr, measure, seed), _score(Xs1, Xr, measure, seed))):
         return np.nan, np.nan
-    d = Xr.shape[1]
 
-    def ratio(S, R):
-        return _shrinkage(_score(S[:, :d], R, measure, seed), _score(S[:, d:], R, measure, seed))
+    def ratio(i, j):
+        rows = (i, j)
+        return _shrinkage(_score(Xs0[i], Xr[j], measure, seed, rows), _score(Xs1[i], Xr[j], measure, seed, rows))
 
-    _, low, high = bootstrap_ci(ratio, np.hstack([Xs0, Xs1]), Xr, n_boot=n_boot, alpha=alpha, random_state=rng)
-    return low, high
+    return bootstrap_rows(ratio, len(Xs0), len(Xr), n_boot, alpha, rng)
 
 
 def _both_measures(Xs0, Xs1, Xr, seed):

@@ -43,6 +43,7 @@ from ._calibrate import (
     _check_seed,
     _resolve_effect,
     _score,
+    bootstrap_rows,
     _shrinkage,
     _standardise,
     new_gaps,
@@ -52,7 +53,7 @@ from ._calibrate import (
 from ._effects import EFFECTS
 from ._features import gap_bands, gap_features, max_revs, mesh_order, order_spectra, relative_power
 from ._localise import localise_gap, residual_parts
-from ._measures import band_log_power_gap, bootstrap_ci, mmd_test
+from ._measures import band_log_power_gap, mmd_test
 from ._task import check_compatible
 
 __all__ = ["GapDiagnosis", "diagnose_gap"]
@@ -226,8 +227,9 @@ def _matched(sim_batch, real_batch, label, condition):
 
 def _measure_with_ci(Xs, Xr, measure, n_boot, alpha, rng):
     seed = int(rng.integers(2**31 - 1))
-    est, low, high = bootstrap_ci(lambda a, b: _score(a, b, measure, seed), Xs, Xr, n_boot=n_boot, alpha=alpha,
-                                  random_state=rng)
+    est = _score(Xs, Xr, measure, seed)
+    low, high = bootstrap_rows(lambda i, j: _score(Xs[i], Xr[j], measure, seed, (i, j)), len(Xs), len(Xr), n_boot,
+                               alpha, rng)
     shift = 0.5 if measure == "auc" else 0.0
     return est + shift, low + shift, high + shift
 

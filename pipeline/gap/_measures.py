@@ -85,18 +85,30 @@ def _pair(Xs, Xr):
     return Xs, Xr
 
 
-def _mmd2_unbiased(K, a):
-    """Unbiased MMD² from the pooled kernel ``K`` and a boolean mask ``a`` of the first sample."""
+def _mmd2_unbiased(K, a, same=None):
+    """Unbiased MMD² from the pooled kernel ``K`` and a boolean mask ``a`` of the first sample.
+
+    ``same``: optional boolean matrix of the pairs of rows that are copies of
+    one unit (a bootstrap resample); the within-sample terms then leave those
+    pairs out, as the U-statistic leaves out the diagonal, instead of counting
+    a resampled row's copies as perfectly similar neighbours.
+    """
     b = ~a
-    m, n = a.sum(), b.sum()
-    Kaa = K[np.ix_(a, a)]
-    Kbb = K[np.ix_(b, b)]
-    Kab = K[np.ix_(a, b)]
-    return (
-        (Kaa.sum() - np.trace(Kaa)) / (m * (m - 1))
-        + (Kbb.sum() - np.trace(Kbb)) / (n * (n - 1))
-        - 2 * Kab.mean()
-    )
+    if same is None:
+        m, n = a.sum(), b.sum()
+        Kaa = K[np.ix_(a, a)]
+        Kbb = K[np.ix_(b, b)]
+        Kab = K[np.ix_(a, b)]
+        return (
+            (Kaa.sum() - np.trace(Kaa)) / (m * (m - 1))
+            + (Kbb.sum() - np.trace(Kbb)) / (n * (n - 1))
+            - 2 * Kab.mean()
+        )
+    within = []
+    for mask in (a, b):
+        keep = ~same[np.ix_(mask, mask)]
+        within.append(K[np.ix_(mask, mask)][keep].mean() if keep.any() else np.nan)
+    return within[0] + within[1] - 2 * K[np.ix_(a, b)].mean()
 
 
 def mmd_test(Xs, Xr, *, n_permutations=200, random_state=None):

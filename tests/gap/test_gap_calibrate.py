@@ -51,8 +51,14 @@ def diagnosis(sim, real):
 
 
 @pytest.fixture(scope="module")
-def loo(sim, real):
-    return diagnose_effects([MainsInterference(), SensorBandLimit()], sim, real,
+def loo(sim):
+    """Hidden mains pick-up, left out of the candidates: neither noise nor the sensor chain makes lines.
+
+    (Leaving the noise out of the noise case is no test on these 8 coarse features: a comb of 20
+    equal mains harmonics removes 0.59 [0.50, 0.66] of that gap, a partial mimic at the threshold.)
+    """
+    real = cheap_features(MainsInterference(amplitude=0.5, n_harmonics=3).apply(sim, random_state=1))
+    return diagnose_effects([AdditiveNoise(), SensorBandLimit()], sim, real,
                             feature_fn=cheap_features, budget=BUDGET, random_state=0)
 
 
