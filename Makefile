@@ -28,7 +28,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/gfd_gap.py
 
 gap-bench: $(STAMP)
-	$(BIN)/gearpipe gap benchmark
+	$(BIN)/gearpipe gap benchmark --jobs 2
 
 clean:
 	rm -rf $(VENV) runs output

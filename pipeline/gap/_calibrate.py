@@ -31,6 +31,17 @@ so the objective is a deterministic function of the parameters and the
 whole calibration is reproducible.  The point kept is the evaluated one with
 the smallest gap on the calibration measure.
 
+Data-driven starts
+------------------
+:func:`rank_effects` (and so :func:`~pipeline.gap.diagnose_gap`) given the
+recorded batch asks every candidate for its :meth:`~pipeline.gap.Effect.guess`:
+values in ``bounds`` replace the effect's own values as the first start (a
+transmission path's resonance where the recording's spectrum most exceeds the
+simulation's), other values are fixed on the effect (the per-tooth error
+pattern that :class:`~pipeline.gap.ToothProfileErrors` measures by
+demodulating the recording's mesh harmonics: a randomly drawn gear is another
+gear than the recording's, and no RMS makes its sidebands match).
+
 Which parameters are fitted
 ---------------------------
 Every parameter in the effect's ``bounds`` by default, integers and

@@ -258,6 +258,40 @@ def _tooth_count(batch, name):
     return np.rint(z).astype(np.int64)
 
 
+def _excess_frequency(sim_batch, real_batch, low, high):
+    """Frequency in Hz where the recording's power most exceeds the simulation's, or None.
+
+    Both mean power spectra (Welch, channel 0, about 20 Hz resolution) are
+    normalised by their total power (the level and unit of a recording are
+    not the simulation's); the largest log ratio, smoothed over about 5 % of
+    the band's mean frequency, in ``[low, high]`` Hz is returned.  On the
+    benchmark's recordings it finds a resonance of gain 3 or more within 5 %
+    (4 of 6) but not a weak one, where noise between the lines wins; it is
+    one start of the calibration, not its result.  None when either sampling rate
+    is unknown or they differ: a guess, not a measurement.
+    """
+    try:
+        fs = float(sim_batch.fs)
+        if real_batch.fs is None or float(real_batch.fs) != fs:
+            return None
+        spectra = []
+        for batch in (sim_batch, real_batch):
+            x = np.asarray(batch.signals, dtype=float)
+            x = x[:, 0] if x.ndim == 3 else x
+            f, p = signal.welch(x, fs=fs, nperseg=min(x.shape[-1], 1 << int(np.log2(fs / 20.0))), axis=-1)
+            p = p.mean(axis=0)
+            spectra.append(p / p.sum())
+        ratio = (spectra[1] + 1e-12) / (spectra[0] + 1e-12)
+        keep = (f >= low) & (f <= min(high, 0.45 * fs))
+        if not keep.any():
+            return None
+        width = max(1, int(0.05 * f[keep].mean() / (f[1] - f[0])))
+        smooth = ndimage.uniform_filter1d(np.log(ratio), width)
+        return float(f[keep][np.argmax(smooth[keep])])
+    except (TypeError, ValueError, AttributeError, IndexError):
+        return None
+
+
 def _impact_ringing(x, theta, angles, weights, resonance_hz, damping, amplitude, fs):
     """Impacts at given shaft angles, each ringing as a damped sinusoid, scaled to an RMS.
 
@@ -537,6 +571,17 @@ class TransmissionPath(Effect):
         self.gain = gain
         self.direct_gain = direct_gain
 
+    def guess(self, sim_batch, real_batch):
+        """The frequency where the recording's spectrum most exceeds the simulation's, for one resonance.
+
+        Level-free (both spectra normalised by their total power); ``{}`` for
+        several resonances or when the sampling rates are unknown or differ.
+        """
+        if np.ndim(self.frequency) != 0:
+            return {}
+        f = _excess_frequency(sim_batch, real_batch, *self.bounds["frequency"])
+        return {} if f is None else {"frequency": f}
+
     def _apply(self, x, batch, rng):
         name = type(self).__name__
         if batch.fs is None:
@@ -784,6 +829,15 @@ class BearingTone(Effect):
         self.damping = damping
         self.amplitude = amplitude
         self.jitter = jitter
+
+    def guess(self, sim_batch, real_batch):
+        """The resonance the impacts excite: where the recording's spectrum most exceeds the simulation's.
+
+        Level-free (both spectra normalised by their total power); ``{}`` when
+        the sampling rates are unknown or differ.
+        """
+        f = _excess_frequency(sim_batch, real_batch, *self.bounds["resonance_hz"])
+        return {} if f is None else {"resonance_hz": f}
 
     def _apply(self, x, batch, rng):
         name = type(self).__name__

@@ -218,3 +218,15 @@ def test_clone_and_params_round_trip_with_patterns(guessed):
     record = out.info["effects"][-1]["params"]
     assert record["amplitude_errors"] == list(guessed["amplitude_errors"])
     json.dumps(out.info["effects"])
+
+
+def test_resonance_guesses_find_a_strong_resonance(batches):
+    from pipeline.gap import BearingTone, TransmissionPath
+
+    sim, real_base = batches
+    real = TransmissionPath(frequency=2400.0, damping=0.05, gain=10.0).apply(real_base)
+    assert TransmissionPath().guess(sim, real)["frequency"] == pytest.approx(2400.0, rel=0.05)
+    # several resonances, or no common sampling rate: no guess
+    assert TransmissionPath(frequency=[2000.0, 4000.0], damping=0.05, gain=5.0).guess(sim, real) == {}
+    no_fs = dataclasses.replace(real, fs=None, meta=real.meta.assign(samples_per_rev=sim.fs / 30.0))
+    assert TransmissionPath().guess(sim, no_fs) == {} and BearingTone().guess(sim, no_fs) == {}
