@@ -1205,6 +1205,7 @@ class ToothProfileErrors(Effect):
             amp, tau = self._tooth_patterns(sim_bb, real_bb, groups, z1, n_harm)
         if not (np.all(np.isfinite(amp)) and np.all(np.isfinite(tau))):
             return {}
+        amp, tau = self._without_runout(amp), self._without_runout(tau)
         (a_low, a_high), (s_low, s_high) = self.bounds["amplitude_rms"], self.bounds["spacing_rms"]
         return {
             "amplitude_errors": tuple(float(v) for v in amp),
@@ -1212,6 +1213,28 @@ class ToothProfileErrors(Effect):
             "amplitude_rms": float(np.clip(np.sqrt(np.mean(amp * amp)), a_low, a_high)),
             "spacing_rms": float(np.clip(np.sqrt(np.mean(tau * tau)), s_low, s_high)),
         }
+
+    @staticmethod
+    def _without_runout(values, orders=(1, 2), factor=10.0):
+        """The per-tooth pattern without shaft orders 1 and 2 where they stand out of it.
+
+        Eccentricity and misalignment (:class:`ShaftModulation`) modulate the
+        mesh once and twice per revolution: a measured pattern whose power at
+        those orders exceeds ``factor`` times the median power of the higher
+        orders is runout, not random tooth errors (a random pattern spreads its
+        power evenly over the orders: it exceeds 10 times the median with a
+        chance of about 0.1 % per order), and those orders are removed.
+        """
+        z1 = len(values)
+        spec = np.fft.rfft(values)
+        power = np.abs(spec) ** 2
+        rest = power[max(orders) + 1: z1 // 2]
+        if rest.size == 0:
+            return values
+        for k in orders:
+            if power[k] > factor * np.median(rest):
+                spec[k] = 0.0
+        return np.fft.irfft(spec, n=z1)
 
     @staticmethod
     def _mesh_baseband(batch, z1, samples_per_rev, n_harmonics):

@@ -230,3 +230,16 @@ def test_resonance_guesses_find_a_strong_resonance(batches):
     assert TransmissionPath(frequency=[2000.0, 4000.0], damping=0.05, gain=5.0).guess(sim, real) == {}
     no_fs = dataclasses.replace(real, fs=None, meta=real.meta.assign(samples_per_rev=sim.fs / 30.0))
     assert TransmissionPath().guess(sim, no_fs) == {} and BearingTone().guess(sim, no_fs) == {}
+
+
+def test_runout_is_left_to_shaft_modulation(batches):
+    """Eccentricity modulates the mesh at shaft orders 1 and 2 only: the measured tooth pattern drops
+    them (they stand out of a random pattern), so tooth errors do not pass for a shaft modulation."""
+    from pipeline.gap import ShaftModulation
+
+    sim, real_base = batches
+    real = ShaftModulation(am1=0.2, am2=0.07, pm1=0.2, phase=1.0).apply(real_base, random_state=3)
+    g = ToothProfileErrors().guess(sim, real)
+    assert g["amplitude_rms"] < 0.03 and g["spacing_rms"] < 0.01  # 0.17 and 0.14 rad without the rule
+    pattern = ToothProfileErrors._without_runout(np.cos(2 * np.pi * np.arange(Z1) / Z1) + 0.01 * np.arange(Z1) % 3)
+    assert abs(np.fft.rfft(pattern)[1]) < 1e-9
