@@ -98,7 +98,6 @@ _MIN_STD = 1e-12
 _NEW_GAP_RATIO, _NEW_GAP_UNITS = 2.0, 1.0  # see new_gaps
 _COMPRESS = 2.0  # standard scores above about this are compressed (asinh) in the MMD
 _INIT_FRACTION = 0.3  # share of the budget spent on the space-filling start
-_DIFF_STEP = 0.01  # finite-difference step of the Gauss-Newton Jacobian, in the unit box
 
 
 class Calibration(NamedTuple):
@@ -359,7 +358,7 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
         return eff, X, out
 
     def evaluate(u):
-        """(score, residuals) at box position u, cached; the budget counts distinct positions."""
+        """(score, u, features or None if refused) at box position u, cached; the budget counts distinct positions."""
         u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
         key = tuple(np.round(u, 12))
         if key in cache:
@@ -437,8 +436,8 @@ def _emulator_search(evaluate, cache, space, Xr, rng):
     box wide, and no local search finds it from afar).  The next point is the
     minimum of the predicted sum of squares over quasi-random candidates and
     steps around the best point so far, refined by smaller steps around the
-    best candidate; it is evaluated, the model refitted, until the budget ends.  This is the
-    history-matching / Bayesian calibration of computer models (Kennedy and
+    best candidate; it is evaluated, the model refitted, until the budget
+    ends.  This is the Bayesian calibration of computer models (Kennedy and
     O'Hagan 2001) with the emulator's mean as the objective.
     """
     from sklearn.gaussian_process import GaussianProcessRegressor
@@ -466,7 +465,8 @@ def _emulator_search(evaluate, cache, space, Xr, rng):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 gp = GaussianProcessRegressor(kernel if kernel is not None else _emulator_kernel(d), normalize_y=True,
-                                              optimizer="fmin_l_bfgs_b" if refit else None, random_state=0).fit(U, (Y - Y_mean) @ Vt.T)
+                                              optimizer="fmin_l_bfgs_b" if refit else None, random_state=0)
+                gp.fit(U, (Y - Y_mean) @ Vt.T)
             kernel, n_fits = gp.kernel_, n_fits + 1
 
             def predicted(u):
