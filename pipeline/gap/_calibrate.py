@@ -409,6 +409,7 @@ _N_QUANTILES = 5  # quantile levels per feature that the emulator predicts
 _N_CANDIDATES = 2048  # points where the emulator is searched per proposal
 _N_COMPONENTS = 8  # principal components of the targets the emulator models
 _REFIT_EVERY = 4  # evaluations between fits of the emulator's kernel hyperparameters
+_REFINE_BUDGETS = 2  # further budgets of the best candidates' search (see rank_effects' refine)
 
 
 def _emulator_targets(X, Xr, scale):
@@ -622,7 +623,7 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
         The interval covers ``1 - alpha``.
     refine : int, default=3
         The candidates with the smallest gap after the first calibration
-        get a second ``budget`` of evaluations, continuing their search (the
+        get two more ``budget`` s of evaluations, continuing their search (the
         emulator keeps every earlier evaluation): the verdict rests on them,
         and a narrow basin (a resonance, integer parameters) often leaves the
         first fit short of the optimum.
@@ -711,11 +712,11 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
                          "note": str(err)})
             continue
         fits.append([effect, cal, Xs1, score_seed, rng, state])
-    # the most promising candidates get a second budget, continuing their search
+    # the most promising candidates get further budgets, continuing their search
     for fit in sorted(fits, key=lambda f: f[1].score_after)[:refine]:
         effect, _, _, _, rng, state = fit
-        cal, _, Xs1, _, _, _ = _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, 2 * budget, None, rng,
-                                          resume=state)
+        cal, _, Xs1, _, _, _ = _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure,
+                                          (1 + _REFINE_BUDGETS) * budget, None, rng, resume=state)
         fit[1:3] = [cal, Xs1]
     for effect, cal, Xs1, score_seed, rng, _ in fits:
 
