@@ -11,7 +11,6 @@ import pytest
 from pipeline._validation import ParameterError
 from pipeline.gap._benchmark import (
     TARGETS,
-    benchmark_batches,
     format_benchmark,
     gap_benchmark,
     log_benchmark,
@@ -19,14 +18,12 @@ from pipeline.gap._benchmark import (
 )
 from pipeline.tracking import Tracker
 
-SMALL = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],
-         "model": "1dof", "warmup": 0.005}
 HIDDEN = ["AdditiveNoise", "ToothProfileErrors"]
 
 
 @pytest.fixture(scope="module")
-def batches():
-    return benchmark_batches(SMALL)
+def batches(small_batches):
+    return small_batches
 
 
 @pytest.fixture(scope="module")

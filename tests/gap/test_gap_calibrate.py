@@ -141,7 +141,7 @@ def test_errors(sim, real):
         calibrate_effect(AdditiveNoise(), sim, real, feature_fn=cheap_features, budget=0)
 
 
-def test_emulator_finds_the_narrow_basin_of_a_shaft_modulation():
+def test_emulator_finds_the_narrow_basin_of_a_shaft_modulation(small_batches):
     """Depths and phase of a shaft modulation: in recorded standard deviations the basin of the true
     parameters is a few hundredths of the box wide.  With 80 evaluations the emulator found it from
     every one of 4 seeds (gap left 0.1-5 %, am1 within 0.004); Nelder-Mead from the best
@@ -149,12 +149,9 @@ def test_emulator_finds_the_narrow_basin_of_a_shaft_modulation():
     import functools
 
     from pipeline.gap import ShaftModulation
-    from pipeline.gap._benchmark import benchmark_batches
     from pipeline.gap._features import gap_features, input_samples_per_rev, max_revs
 
-    config = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],
-              "model": "1dof", "warmup": 0.005}
-    sim, base = benchmark_batches(config)
+    sim, base = small_batches
     spr = input_samples_per_rev(sim)
     ff = functools.partial(gap_features, z1=20, samples_per_rev=int(0.9 * spr.min()),
                            n_revs=max_revs(sim.n_samples, spr), n_floor_bands=8)

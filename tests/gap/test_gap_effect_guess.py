@@ -21,20 +21,16 @@ from pipeline.gap import (
     gap_features,
     gap_score,
 )
-from pipeline.gap._benchmark import benchmark_batches
 from pipeline.io import REQUIRED_META, SignalBatch
 
-# the small benchmark grid of test_gap_benchmark: 12 signals a side (2 classes), about 6 revolutions each
-SMALL = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],
-         "model": "1dof", "warmup": 0.005}
 Z1 = 20  # the simulator's default input gear
 A_RMS, S_RMS = 0.1, 0.08
 KEYS = {"amplitude_errors", "spacing_errors", "amplitude_rms", "spacing_rms"}
 
 
 @pytest.fixture(scope="module")
-def batches():
-    return benchmark_batches(SMALL, seed=0)
+def batches(small_batches):
+    return small_batches
 
 
 @pytest.fixture(scope="module")
