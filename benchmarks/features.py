@@ -8,7 +8,7 @@ Usage::
 Prints, in one run, milliseconds per signal for
 
 * a bare loop over PyEMD's ``EMD`` with gearpipe's fixed configuration
-  (``pipeline.decompose.EMD_CONFIG``, the signal divided by its standard
+  (``gearpipe.decompose.EMD_CONFIG``, the signal divided by its standard
   deviation, ``max_imf = n_components - 1``): the decomposition alone;
 * ``extract_features(..., n_jobs=1)`` with ``backend='pyemd'`` and with
   ``backend='numba'`` (the default): decomposition + validation + the 20
@@ -66,7 +66,7 @@ def bare_emd_loop(signals, n_components):
     """The decomposition only: PyEMD EMD with gearpipe's configuration, one signal at a time."""
     from PyEMD import EMD
 
-    from pipeline.decompose import EMD_CONFIG
+    from gearpipe.decompose import EMD_CONFIG
 
     for x in signals:
         emd = EMD(**EMD_CONFIG)
@@ -78,7 +78,7 @@ def bare_eemd_loop(signals, n_components, trials):
     """PyEMD's EEMD as gearpipe's PyEMD back end runs it: serial trials, one signal at a time."""
     from PyEMD import EMD, EEMD
 
-    from pipeline.decompose import EMD_CONFIG
+    from gearpipe.decompose import EMD_CONFIG
 
     for x in signals:
         eemd = EEMD(trials=trials, noise_width=0.05, ext_EMD=EMD(**EMD_CONFIG), parallel=False)
@@ -87,7 +87,7 @@ def bare_eemd_loop(signals, n_components, trials):
 
 
 def compiled_eemd_loop(signals, n_components, trials):
-    from pipeline.decompose import decompose
+    from gearpipe.decompose import decompose
 
     for x in signals:
         decompose(x, "eemd", n_components=n_components, trials=trials, random_state=0)
@@ -132,8 +132,8 @@ def main(argv=None):
     parser.add_argument("--trials", type=int, default=50, help="EEMD trials (default: 50)")
     args = parser.parse_args(argv)
 
-    from pipeline.decompose import decompose
-    from pipeline.features import extract_features
+    from gearpipe.decompose import decompose
+    from gearpipe.features import extract_features
 
     signals = gear_like_signals(args.n, args.n_times)
     kw = dict(method="emd", n_components=args.n_components, random_state=0, progress=False)

@@ -19,9 +19,9 @@ What it does:
   for
 
   (a) the plain baseline: the seven raw-window statistics of
-      :func:`pipeline.models._raw_stats.raw_window_statistics`,
+      :func:`gearpipe.models._raw_stats.raw_window_statistics`,
       standardised on the training side only, and logistic regression;
-  (b) :class:`pipeline.models._cnn.WDCNNClassifier` on the raw windows
+  (b) :class:`gearpipe.models._cnn.WDCNNClassifier` on the raw windows
       (standardised per window), early-stopped on held-out training
       recordings, mean +- sample std over the seeds (``--seeds``);
 
@@ -57,7 +57,7 @@ def default_data():
 
 def splits(meta):
     """The two cross-load splits, by whole recordings, checked for shared recording ids."""
-    from pipeline.io import check_recording_split, split_by_condition
+    from gearpipe.io import check_recording_split, split_by_condition
 
     low_tr, low_te = split_by_condition(meta, list(TEST_HIGH), column="load")
     high_tr, high_te = low_te, low_tr
@@ -86,7 +86,7 @@ def logistic_on(columns):
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    from pipeline.models._raw_stats import RAW_STAT_NAMES, RawStatsTransformer
+    from gearpipe.models._raw_stats import RAW_STAT_NAMES, RawStatsTransformer
 
     idx = [RAW_STAT_NAMES.index(c) for c in columns]
     select = ColumnTransformer([("keep", "passthrough", idx)])
@@ -108,9 +108,9 @@ def main(argv=None):
 
     import torch
 
-    from pipeline.io import read_gfd
-    from pipeline.models._cnn import WDCNNClassifier
-    from pipeline.models._raw_stats import RAW_STAT_NAMES
+    from gearpipe.io import read_gfd
+    from gearpipe.models._cnn import WDCNNClassifier
+    from gearpipe.models._raw_stats import RAW_STAT_NAMES
 
     root = (args.data if args.data is not None else default_data()) / "gfd"
     t0 = time.perf_counter()

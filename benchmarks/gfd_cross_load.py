@@ -14,7 +14,7 @@ What it does:
   1024 (the issue fixes the window at 1024; ``--window`` exists for
   experiments only);
 * extracts the 20 features of every window once
-  (:func:`pipeline.features.extract_features`, ``--method``, default
+  (:func:`gearpipe.features.extract_features`, ``--method``, default
   ``'emd'``, ``n_jobs=2``) and caches the table under the repository's
   ignored ``runs/cache/gfd_cross_load/``, keyed by method, channel, window,
   hop, signal normalisation and a fingerprint of the data files, so reruns
@@ -24,7 +24,7 @@ What it does:
   recording id is on both sides;
 * prints one table of test-side accuracy and macro-F1 in both directions:
 
-  - the severity pipeline (:func:`pipeline.models.make_severity_pipeline`:
+  - the severity pipeline (:func:`gearpipe.models.make_severity_pipeline`:
     features scaled to [0, 1] on the training side, working condition
     projected out, scaled speed and load appended) closed by an extreme
     learning machine and by the torch MLP, each with and without the
@@ -34,7 +34,7 @@ What it does:
   - logistic regression on the pipeline features (projection and condition
     columns on);
   - the plain baseline: the seven raw-window statistics
-    (:class:`pipeline.models.RawStatsTransformer`) standardised on the
+    (:class:`gearpipe.models.RawStatsTransformer`) standardised on the
     training side, and logistic regression;
 
 * unless ``--no-tuning``: the ELM again with ``n_hidden`` and ``alpha``
@@ -95,7 +95,7 @@ def default_data():
 
 # --------------------------------------------------------------------------- data and features
 def read_windows(root, channel, window):
-    from pipeline.io import read_gfd
+    from gearpipe.io import read_gfd
 
     return read_gfd(root, fs=None, channels=(channel,), window=window, hop=window)
 
@@ -115,11 +115,11 @@ def _fingerprint(root):
 
 
 def cache_path(cache_dir, root, *, method, channel, window, level):
-    import pipeline
+    import gearpipe
 
     key = {"method": method, "channel": channel, "window": window, "hop": window, "level": level,
            "n_components": N_COMPONENTS, "random_state": FEATURE_SEED, "files": _fingerprint(root),
-           "gearpipe": getattr(pipeline, "__version__", "?")}
+           "gearpipe": getattr(gearpipe, "__version__", "?")}
     digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:10]
     return Path(cache_dir) / f"gfd_{channel}_{method}_w{window}_{level}_{digest}.pkl"
 
@@ -131,7 +131,7 @@ def feature_table(batch, *, method, n_jobs, cache_file):
     """
     import pandas as pd
 
-    from pipeline.features import extract_features
+    from gearpipe.features import extract_features
 
     ids = batch.meta["signal_id"].astype(str).tolist()
     t0 = time.perf_counter()
@@ -156,7 +156,7 @@ def feature_table(batch, *, method, n_jobs, cache_file):
 # --------------------------------------------------------------------------- splits and scores
 def splits(meta):
     """The two cross-load splits, by whole recordings, checked for shared recording ids and loads."""
-    from pipeline.io import check_recording_split, split_by_condition
+    from gearpipe.io import check_recording_split, split_by_condition
 
     low_tr, low_te = split_by_condition(meta, list(TEST_HIGH), column="load")
     out = {SPLIT_NAMES[0]: (low_tr, low_te), SPLIT_NAMES[1]: (low_te, low_tr)}
@@ -180,7 +180,7 @@ def scores(y_true, y_pred):
 
 def severity_pipeline(classifier, *, projection, conditions, seed, params=None, feature_columns=None):
     """make_severity_pipeline, optionally on a subset of the 20 feature columns."""
-    from pipeline.models import make_severity_pipeline
+    from gearpipe.models import make_severity_pipeline
 
     pipe = make_severity_pipeline(classifier, projection=projection, conditions=conditions, random_state=seed,
                                   classifier_params=params)
@@ -190,7 +190,7 @@ def severity_pipeline(classifier, *, projection, conditions, seed, params=None, 
 
 
 def fit_score(pipe, train, test):
-    from pipeline.models import severity_fit_params
+    from gearpipe.models import severity_fit_params
 
     pipe.fit(train, train["severity"].to_numpy(), **severity_fit_params(pipe, train))
     return scores(test["severity"].to_numpy(), pipe.predict(test))
@@ -203,7 +203,7 @@ def raw_baseline(columns=None):
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    from pipeline.models import RAW_STAT_NAMES, RawStatsTransformer
+    from gearpipe.models import RAW_STAT_NAMES, RawStatsTransformer
 
     steps = [RawStatsTransformer()]
     if columns is not None:
@@ -235,7 +235,7 @@ def select_elm(train, *, projection, conditions, seeds):
     regularised model). The features step is fitted once per fold and
     shared by the grid, which is what the full pipeline would compute.
     """
-    from pipeline.models import make_classifier
+    from gearpipe.models import make_classifier
 
     scores_ = {}
     for fit_rows, val_rows in inner_folds(train):
@@ -285,7 +285,7 @@ def _show(path):
 
 
 def main(argv=None):
-    from pipeline.features import METHODS
+    from gearpipe.features import METHODS
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--data", type=Path, default=None,
@@ -308,7 +308,7 @@ def main(argv=None):
 
     import torch
 
-    from pipeline.features import OutOfRangeWarning
+    from gearpipe.features import OutOfRangeWarning
 
     # Test loads lie outside the training range by design (0-40 vs 50-90): the scalers say so for
     # every fit. That is the experiment, not a fault, so those warnings are silenced here.
@@ -422,7 +422,7 @@ def main(argv=None):
 
     if not args.no_diagnostics:
         t1 = time.perf_counter()
-        from pipeline.features import FEATURE_NAMES
+        from gearpipe.features import FEATURE_NAMES
 
         free = [f for f in FEATURE_NAMES if f not in LEVEL_FEATURES]
         rms = np.sqrt(np.mean((X - X.mean(axis=1, keepdims=True)) ** 2, axis=1))

@@ -9,8 +9,8 @@ What it does:
 
 * reads GFD channel ``a1`` with the sampling rate unknown, in 4300-sample
   windows (about 10 input revolutions), and simulates the twin
-  (:func:`pipeline.simulate.simulate_gfd_twin`) at the same loads;
-* runs :func:`pipeline.gap.diagnose_gap` with the whole effect library on the
+  (:func:`gearpipe.simulate.simulate_gfd_twin`) at the same loads;
+* runs :func:`gearpipe.gap.diagnose_gap` with the whole effect library on the
   **calibration loads** (0-40 %) and writes its report;
 * trains a severity classifier (logistic regression on the level-free gap
   features, standardised on the training side) on the plain twin and on the
@@ -72,10 +72,10 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
-    from pipeline.gap import EFFECTS, diagnose_gap, gap_features
-    from pipeline.gap._report import write_report
-    from pipeline.io import read_gfd
-    from pipeline.simulate import simulate_gfd_twin
+    from gearpipe.gap import EFFECTS, diagnose_gap, gap_features
+    from gearpipe.gap._report import write_report
+    from gearpipe.io import read_gfd
+    from gearpipe.simulate import simulate_gfd_twin
 
     t0 = time.perf_counter()
     real = read_gfd(_data_root(args.data), fs=None, channels=("a1",), window=4300)

@@ -52,9 +52,9 @@ _SET_SETTINGS = {"hard": {"window_revs": 3}}
 # ------------------------------------------------------------------ data
 def _simulated(name, quick, progress, cache):
     """The simulated set, cached as a dataset keyed by its configuration."""
-    from pipeline.gap import AdditiveNoise, TransmissionPath
-    from pipeline.io import load_dataset, write_dataset
-    from pipeline.simulate import generate_batch, load_config
+    from gearpipe.gap import AdditiveNoise, TransmissionPath
+    from gearpipe.io import load_dataset, write_dataset
+    from gearpipe.simulate import generate_batch, load_config
 
     config = load_config(None if name == "default" else ROOT / "data" / "hard_simulation.json")
     if quick:
@@ -81,7 +81,7 @@ def _simulated(name, quick, progress, cache):
 
 
 def _gfd_batches(root, channels):
-    from pipeline.io import read_gfd
+    from gearpipe.io import read_gfd
 
     for ch in channels:
         batch = read_gfd(root, fs=None, channels=(ch,))
@@ -91,7 +91,7 @@ def _gfd_batches(root, channels):
 
 def _table(name, batch, settings, cache, jobs, progress):
     """Feature table (all families) plus the seven raw statistics of the same windows, cached."""
-    from pipeline.features import feature_table
+    from gearpipe.features import feature_table
 
     key = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:12]
     path = cache / f"{name}-{key}-{batch.n_signals}x{batch.n_samples}.parquet"
@@ -108,8 +108,8 @@ def _table(name, batch, settings, cache, jobs, progress):
 # ------------------------------------------------------------------ configurations
 def configurations(table, default):
     """Name -> (pipeline factory). ``default`` is a dict of make_severity_pipeline keywords."""
-    from pipeline.features import FEATURE_FAMILIES, family_columns
-    from pipeline.models import make_raw_baseline, make_severity_pipeline
+    from gearpipe.features import FEATURE_FAMILIES, family_columns
+    from gearpipe.models import make_raw_baseline, make_severity_pipeline
 
     families = {f: family_columns(table, f) for f in FEATURE_FAMILIES}
 
@@ -131,7 +131,7 @@ def configurations(table, default):
 
 
 def tasks(name, table):
-    from pipeline.evaluate import condition_parts, condition_tasks
+    from gearpipe.evaluate import condition_parts, condition_tasks
 
     if name.startswith("gfd"):
         low = table["load"].astype(float) <= 40
@@ -147,8 +147,8 @@ def tasks(name, table):
 
 
 def run_set(name, table, default, *, label="label", seed=0):
-    from pipeline.evaluate import reference_mask, score_task
-    from pipeline.models import severity_fit_params
+    from gearpipe.evaluate import reference_mask, score_task
+    from gearpipe.models import severity_fit_params
 
     rows = []
     configs = configurations(table, default)
@@ -188,8 +188,8 @@ def main(argv=None):
     parser.add_argument("--out", default=str(ROOT / "runs" / "new_conditions.csv"))
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    from pipeline.models import DEFAULT_SEVERITY
-    from pipeline.features import DEFAULT_FEATURES
+    from gearpipe.models import DEFAULT_SEVERITY
+    from gearpipe.features import DEFAULT_FEATURES
 
     progress = not args.no_progress
     cache = ROOT / "runs" / "cache" / "new_conditions"

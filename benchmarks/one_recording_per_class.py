@@ -9,7 +9,7 @@ GFD holds one recording per state (healthy, broken tooth) and load, so a
 model trained on one load sees a single recording per class: no
 early-stopping split by recording can put a class on both sides. The
 networks then validate on the last block of windows of each class's
-recording (:func:`pipeline.models.early_stopping_split`, with an
+recording (:func:`gearpipe.models.early_stopping_split`, with an
 ``EarlyStoppingWarning``). For each training load and seed the script
 prints the training accuracy, the accuracy on the nine other loads (whole
 recordings never seen in training), the epoch kept, and whether a
@@ -60,7 +60,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     import pandas as pd
 
-    from pipeline.models import WDCNNClassifier, make_severity_pipeline
+    from gearpipe.models import WDCNNClassifier, make_severity_pipeline
 
     root = (gfd.Path(args.data) if args.data else gfd.default_data()) / "gfd"
     if not root.is_dir():

@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from pipeline.simulate import MODELS, Case, GearPair, Ramp, make_fault, simulate_gear_vibration, simulate_reference
+from gearpipe.simulate import MODELS, Case, GearPair, Ramp, make_fault, simulate_gear_vibration, simulate_reference
 
 
 def cases(n, pair, fs, n_samples, rng):
@@ -103,7 +103,7 @@ def serial_vs_jobs(args):
     """The default grid serially and on ``args.jobs`` processes, side by side."""
     from features import OTHERS, timed
 
-    from pipeline.simulate import default_config, generate_batch
+    from gearpipe.simulate import default_config, generate_batch
 
     cfg = default_config()
     if args.grid_samples:

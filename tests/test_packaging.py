@@ -39,7 +39,28 @@ def test_sklearn_internals_only_in_one_module():
 
 def test_typing_marker_and_spdx_licence():
     assert (REPO / "pipeline" / "py.typed").is_file()
-    assert "py.typed" in PYPROJECT["tool"]["setuptools"]["package-data"]["pipeline"]
+    assert "py.typed" in PYPROJECT["tool"]["setuptools"]["package-data"]["gearpipe"]
     assert PYPROJECT["project"]["license"] == "BSD-3-Clause"  # an SPDX expression, not a table
     build = PYPROJECT["build-system"]["requires"]
     assert any(re.fullmatch(r"setuptools>=(\d+)", r) and int(r.split(">=")[1]) >= 77 for r in build), build
+
+
+def test_every_sub_package_is_installed_as_gearpipe():
+    # the folder pipeline/ maps to the import package gearpipe; a sub-package missing from the
+    # list would install without its modules
+    setup = PYPROJECT["tool"]["setuptools"]
+    assert setup["package-dir"] == {"gearpipe": "pipeline"}
+    found = sorted("gearpipe" + "".join("." + part for part in p.parent.relative_to(REPO / "pipeline").parts)
+                   for p in (REPO / "pipeline").rglob("__init__.py"))
+    assert sorted(setup["packages"]) == found
+
+
+def test_import_name_is_gearpipe_and_pickles_say_so():
+    import pickle
+
+    import gearpipe
+    from gearpipe.models import make_severity_pipeline
+
+    assert Path(gearpipe.__file__).resolve().parent == REPO / "pipeline"
+    blob = pickle.dumps(make_severity_pipeline())
+    assert b"gearpipe.models" in blob and b"pipeline.models" not in blob

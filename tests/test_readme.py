@@ -7,7 +7,7 @@ working folder, so ``train`` finds what ``features`` wrote). Each line of a
 block is one command, its trailing ``# comment`` dropped:
 
 - ``.venv/bin/gearpipe ARGS`` runs the console script's function,
-  ``pipeline.cli._main.main(ARGS)``, in this process (the imports are paid
+  ``gearpipe.cli._main.main(ARGS)``, in this process (the imports are paid
   once, not per line) with the working folder as cwd; ``.venv/bin/python FILE
   ARGS`` runs the repository's FILE in a subprocess with this interpreter and
   this checkout on PYTHONPATH; ``make run`` runs
@@ -122,7 +122,7 @@ def work(tmp_path_factory):
 
 def _recording_csv(work):
     """The README's recording.csv: one cracked signal of runs/sim, as a one-column CSV."""
-    from pipeline.io import load_dataset
+    from gearpipe.io import load_dataset
 
     batch = load_dataset(work / "runs" / "sim")
     i = int(np.flatnonzero(batch.meta["severity"].to_numpy() > 0)[0])
@@ -132,7 +132,7 @@ def _recording_csv(work):
 @pytest.mark.slow
 @pytest.mark.parametrize("index", range(len(_blocks())), ids=lambda i: f"block{i + 1}")
 def test_readme_block_runs(index, work, monkeypatch, capsys):
-    from pipeline.cli._main import main
+    from gearpipe.cli._main import main
 
     monkeypatch.chdir(work)
     monkeypatch.setenv("MPLBACKEND", "Agg")

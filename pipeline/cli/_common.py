@@ -59,7 +59,7 @@ def add_window_args(p):
 
 
 def window_settings(args, method=None, seed=None):
-    """The keyword arguments of :func:`pipeline.features.feature_table` from the window options."""
+    """The keyword arguments of :func:`gearpipe.features.feature_table` from the window options."""
     from ..features import DEFAULT_FEATURES
 
     if args.window is not None and args.window < 0:
@@ -199,7 +199,7 @@ def load_features(args):
 
     Returns the table, a dict describing its provenance (for logging), the
     data hash, and the whole feature-settings dict (``attrs['features']``, which
-    :func:`pipeline.features.features_from_settings` repeats).
+    :func:`gearpipe.features.features_from_settings` repeats).
     """
     return Input(args).load()
 

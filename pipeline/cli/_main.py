@@ -10,13 +10,13 @@ from ._output import add_verbosity_args, close_progress_bars, command_output
 
 # One module per sub-command; each defines ``add_parser(subparsers)``.
 _COMMANDS = (
-    "pipeline.cli._simulate",
-    "pipeline.cli._run",
-    "pipeline.cli._import",
-    "pipeline.cli._features",
-    "pipeline.cli._learn",
-    "pipeline.cli._gap",
-    "pipeline.cli._design",
+    "gearpipe.cli._simulate",
+    "gearpipe.cli._run",
+    "gearpipe.cli._import",
+    "gearpipe.cli._features",
+    "gearpipe.cli._learn",
+    "gearpipe.cli._gap",
+    "gearpipe.cli._design",
 )
 
 

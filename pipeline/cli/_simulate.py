@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-# pipeline.simulate._dynamics.MODELS, spelt out so that the CLI starts without importing the simulator
+# gearpipe.simulate._dynamics.MODELS, spelt out so that the CLI starts without importing the simulator
 MODELS = ("1dof", "2dof-torsion", "4dof", "6dof", "8dof")
 from ._features import _jobs
 

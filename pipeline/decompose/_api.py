@@ -238,7 +238,7 @@ def decompose(x, method, *, n_components=4, random_state=None, backend="numba", 
     and PyEMD in Python; ``'wpt'`` is vectorised over the batch. Each
     signal is divided by its standard deviation before EMD sifting, so the
     result does not depend on the signal's units. Measured costs are listed
-    in the docstring of ``pipeline.decompose``.
+    in the docstring of ``gearpipe.decompose``.
 
     EEMD and CEEMDAN with ``backend='numba'`` draw trial ``i``'s noise from
     child ``i`` of ``SeedSequence(seed)``, PyEMD from one ``RandomState``

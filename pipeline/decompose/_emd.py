@@ -154,7 +154,7 @@ def emd_components(x, method, n_components, *, seed=None, trials=50, width=0.05,
     """Fixed-count EMD-family components of validated float64 ``x`` (..., n_times).
 
     Returns an array of shape (n_components, ..., n_times). See
-    ``pipeline.decompose.decompose`` for the rule.
+    ``gearpipe.decompose.decompose`` for the rule.
     """
     n_imfs = n_components - 1
     batch, n = x.shape[:-1], x.shape[-1]

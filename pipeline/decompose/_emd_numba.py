@@ -1,6 +1,6 @@
 """Compiled EMD, EEMD and CEEMDAN: PyEMD 1.10.0's algorithm under numba.
 
-Every step follows ``PyEMD.EMD`` with :data:`~pipeline.decompose.EMD_CONFIG`
+Every step follows ``PyEMD.EMD`` with :data:`~gearpipe.decompose.EMD_CONFIG`
 (``extrema_detection='simple'``, ``nbsym=2``, cubic envelopes, the three
 Huang/Rilling stopping tests, ``MAX_ITERATION=1000``, ``FIXE=FIXE_H=0``),
 line for line:
@@ -30,7 +30,7 @@ times.
 The functions are compiled on first use and cached on disk
 (``cache=True``, in ``__pycache__`` next to this file, or numba's user-wide
 cache directory when that is read-only), so later processes load them in
-a second or two (see :mod:`pipeline._jit`).
+a second or two (see :mod:`gearpipe._jit`).
 """
 from __future__ import annotations
 

@@ -192,7 +192,7 @@ def lmd(x, *, max_pfs=None, max_iter=30, tol=0.01):
     frequency-modulated signal, ``PF_k(t) = a_k(t) s_k(t)`` with
     ``a_k >= 0`` and ``|s_k| <= 1``; PF 1 has the highest frequency.
     The algorithm is given in the module docstring of
-    ``pipeline.decompose._lmd``.
+    ``gearpipe.decompose._lmd``.
 
     Parameters
     ----------

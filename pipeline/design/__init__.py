@@ -5,7 +5,7 @@ transmission error and its optimisation by tip relief (Table 5, Fig. 8), the
 bifurcation and Lyapunov analysis of the backlash oscillator (Fig. 11), the
 sensitivity of natural frequencies and the correction of stiffness
 parameters (eq. 11-13, Tables 3-4, 6), and Monte Carlo reliability against
-resonance (Fig. 13).  Built on :mod:`pipeline.simulate`.
+resonance (Fig. 13).  Built on :mod:`gearpipe.simulate`.
 """
 from ._backlash import BacklashOscillator, bifurcation, count_poincare_points, lyapunov_max
 from ._modes import (Correction, LumpedModel, correct_model, gear_train_model, modal_sensitivity, natural_frequencies,

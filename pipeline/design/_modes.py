@@ -3,7 +3,7 @@
 A :class:`LumpedModel` is a mass matrix and a stiffness matrix linear in named
 stiffness parameters, K = sum_p k_p G_p (joint springs, bearing springs, the
 mean mesh spring).  :func:`gear_train_model` builds the 6-DOF geared rotor of
-:mod:`pipeline.simulate` (motor, pinion, gear, load torsion; pinion and gear
+:mod:`gearpipe.simulate` (motor, pinion, gear, load torsion; pinion and gear
 translation on the line of action), the motor held by its speed controller.
 
 Sensitivities (seed paper eq. 11-12): for mass-normalised modes
@@ -103,7 +103,7 @@ def gear_train_model(pair, drive=None, *, mesh_stiffness_value=None):
     ``bearing_stiffness2`` (N/m, pinion and gear), ``mesh_stiffness`` (N/m,
     the mean over a mesh period unless given) and ``control_stiffness``
     (N m/rad, the speed controller's hold of the motor, J w^2 with w its
-    bandwidth, as in :func:`pipeline.simulate.build_system`).
+    bandwidth, as in :func:`gearpipe.simulate.build_system`).
 
     Parameters
     ----------

@@ -101,7 +101,7 @@ def optimise_relief(pair, loads, *, objective="te_ptp", kinds=("linear", "parabo
     max_length : float or None
         Upper bound of each relief length along the line of action in m;
         None takes half the active line of action (the largest
-        :class:`pipeline.simulate.TipRelief` accepts).
+        :class:`gearpipe.simulate.TipRelief` accepts).
     speed : float, default=10
         Input-shaft speed in Hz for 'acceleration_rms'.
     n_points : int, default=256

@@ -12,7 +12,7 @@ Without relief it steps between F / k_double and F / k_single as pairs enter
 and leave contact (seed paper Fig. 8, dashed); a well chosen relief lets a
 pair take up load gradually and removes the steps.
 
-Dynamic: the 1-DOF model of :mod:`pipeline.simulate` at a speed, its dynamic
+Dynamic: the 1-DOF model of :mod:`gearpipe.simulate` at a speed, its dynamic
 transmission error over whole mesh periods after the transient.
 """
 from __future__ import annotations
@@ -34,7 +34,7 @@ __all__ = ["PairRelief", "transmission_error", "te_fluctuation", "te_step_ratio"
 class PairRelief:
     """Tip relief of pinion and gear, each with its own amount, length and shape.
 
-    A drop-in for :class:`pipeline.simulate.TipRelief` (same ``check`` and
+    A drop-in for :class:`gearpipe.simulate.TipRelief` (same ``check`` and
     ``deviation``), so it goes wherever a relief does (``Case.relief``).
 
     Parameters
@@ -149,7 +149,7 @@ def transmission_error(pair, load, *, relief=None, kind="static", n_points=512, 
         Profile modification.
     kind : {'static', 'dynamic'}, default='static'
         'static': the quasi-static loaded TE; 'dynamic': the dynamic
-        transmission error of the 1-DOF model (``pipeline.simulate``) at
+        transmission error of the 1-DOF model (``gearpipe.simulate``) at
         ``speed``, over ``n_meshes`` mesh periods after the transient.
     n_points : int, default=512
         Samples per mesh period.

@@ -7,7 +7,7 @@ that no recording has windows on both sides:
 :func:`leave_one_condition_out_eval`, :func:`train_test_by_condition` and
 :func:`sim_to_real_eval`; :func:`cross_validate_by_recording` forms folds of
 whole recordings and says when a fold cannot test a class. Few-shot transfer curves are in
-:mod:`pipeline.transfer`. The cross-condition suite (:func:`condition_tasks`,
+:mod:`gearpipe.transfer`. The cross-condition suite (:func:`condition_tasks`,
 :func:`score_task`) sets healthy reference recordings aside at each test condition.
 """
 from ._metrics import evaluate_predictions, plot_confusion_matrix

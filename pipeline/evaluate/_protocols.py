@@ -4,7 +4,7 @@ Windows of one recording are near-copies of each other; a random split of
 windows between train and test measures how well a model remembers a
 recording, not how it does on a new condition. Each protocol here holds out
 whole conditions (or a whole domain), checks that no recording has windows
-on both sides (:func:`pipeline.io.check_recording_split`), and reports the
+on both sides (:func:`gearpipe.io.check_recording_split`), and reports the
 metrics of :func:`evaluate_predictions`.
 """
 from __future__ import annotations
@@ -115,8 +115,8 @@ def leave_one_condition_out_eval(table, make_pipeline, *, by="condition", label=
 
     See Also
     --------
-    pipeline.io.leave_one_condition_out : the splits.
-    pipeline.transfer.transfer_curve : the same with k target samples for adaptation.
+    gearpipe.io.leave_one_condition_out : the splits.
+    gearpipe.transfer.transfer_curve : the same with k target samples for adaptation.
     """
     from ..io import leave_one_condition_out
 
@@ -176,7 +176,7 @@ def train_test_by_condition(table, train_conditions, test_conditions, make_pipel
     train_conditions, test_conditions : value or list
         Values of ``by`` for training and for testing; they must not overlap
         (for a split inside one condition use
-        :func:`pipeline.io.split_by_recording`).
+        :func:`gearpipe.io.split_by_recording`).
     make_pipeline : estimator or callable
         As in :func:`leave_one_condition_out_eval`.
     by : str, default='condition'
@@ -207,7 +207,7 @@ def train_test_by_condition(table, train_conditions, test_conditions, make_pipel
     if both:
         raise ParameterError(
             f"Condition(s) {both} are in both train_conditions and test_conditions; hold out whole conditions, "
-            "or split inside a condition with pipeline.io.split_by_recording."
+            "or split inside a condition with gearpipe.io.split_by_recording."
         )
     train_idx = np.flatnonzero(select_mask(table, {by: train_conditions}))
     test_idx = np.flatnonzero(select_mask(table, {by: test_conditions}))
@@ -225,7 +225,7 @@ def sim_to_real_eval(sim_table, real_table, make_pipeline, *, label="severity", 
     sim_table, real_table : pandas.DataFrame
         Feature tables of the simulated and the recorded domain, extracted
         with the same settings (checked by
-        :func:`pipeline.transfer.combine_tables`).
+        :func:`gearpipe.transfer.combine_tables`).
     make_pipeline : estimator or callable
         As in :func:`leave_one_condition_out_eval`.
     label : str, default='severity'
@@ -279,7 +279,7 @@ def cross_validate_by_recording(table, make_pipeline, *, n_splits=5, label="seve
                                 random_state=None):
     """K-fold cross-validation by recording, stratified by class, that says when a fold cannot test a class.
 
-    Whole recordings form the folds (:func:`pipeline.io.group_kfold` with
+    Whole recordings form the folds (:func:`gearpipe.io.group_kfold` with
     ``stratify=label``, a :class:`~sklearn.model_selection.StratifiedGroupKFold`).
     A class whose recordings all sit in one fold's test part is absent from
     that fold's training part, so the model cannot predict it there: its

@@ -1,6 +1,6 @@
 """Features stage: the 20-value feature vector of a decomposition, scaled to [0, 1].
 
-Decompose a signal (:func:`pipeline.decompose.decompose`); take the 13
+Decompose a signal (:func:`gearpipe.decompose.decompose`); take the 13
 time-domain parameters of component 1, the amplitude-spectrum entropy,
 envelope-spectrum entropy and energy of components 1 and 2, and the energy
 entropy of all components (:func:`feature_vector`, :data:`FEATURE_NAMES`);

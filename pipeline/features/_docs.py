@@ -32,12 +32,12 @@ TypeError
 
 docdict["components"] = """components : array_like of shape (n_components, ..., n_times)
     Components of a decomposition (for example the output of
-    :func:`pipeline.decompose.decompose`): component 1, the highest-frequency
+    :func:`gearpipe.decompose.decompose`): component 1, the highest-frequency
     one, first; time along the last axis; any middle axes are a batch.
     ``n_components >= 2``."""
 
 docdict["method"] = """method : {'emd', 'eemd', 'ceemdan', 'lmd', 'wpt'}, default='emd'
-    Decomposition method passed to :func:`pipeline.decompose.decompose`."""
+    Decomposition method passed to :func:`gearpipe.decompose.decompose`."""
 
 docdict["n_components"] = """n_components : int, default=4
     Number of components of the decomposition (at least 2: features use
@@ -65,7 +65,7 @@ docdict["chunk_size"] = """chunk_size : int or None, default=None
     result does not depend on it."""
 
 docdict["decompose_options"] = """decompose_options : dict or None, default=None
-    Extra keyword options of :func:`pipeline.decompose.decompose`, passed
+    Extra keyword options of :func:`gearpipe.decompose.decompose`, passed
     unchanged for every signal."""
 
 docdict["clip"] = """clip : bool, default=False
@@ -81,7 +81,7 @@ docdict["tol"] = """tol : float, default=1e-9
 docdict["tsa"] = """tsa : array_like of shape (..., N)
     Time-synchronous average(s) of one revolution of the shaft of the gear
     under test, ``N`` samples per revolution (e.g. from
-    :func:`pipeline.order.time_synchronous_average`); leading axes are a
+    :func:`gearpipe.order.time_synchronous_average`); leading axes are a
     batch. Integer input is converted to float64; floating input keeps its
     dtype in the result."""
 

@@ -288,7 +288,7 @@ def extract_features(
     Parameters
     ----------
     data : SignalBatch or array_like of shape (n_signals, n_times) or (n_signals, n_channels, n_times)
-        The signals. A :class:`pipeline.io.SignalBatch` also brings its
+        The signals. A :class:`gearpipe.io.SignalBatch` also brings its
         metadata (operating condition, labels, ids) into the result.
     %(method)s
     %(n_components)s
@@ -370,7 +370,7 @@ def extract_features(
         if isinstance(data, pd.DataFrame):
             raise TypeError(
                 "'data' must be a SignalBatch or an array of signals, got a DataFrame. "
-                "Load a dataset with pipeline.io.load_dataset."
+                "Load a dataset with gearpipe.io.load_dataset."
             )
         signals = data if isinstance(data, np.ndarray) else np.asarray(data)
         signals, ch_name = _select_channel(signals, None, channel)

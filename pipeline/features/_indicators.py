@@ -23,7 +23,7 @@ Indicators feed scalers and classifiers, so they stay finite:
   deviation is below ``1e-10`` times that of ``x`` (e.g. ``d`` of a pure sum
   of mesh harmonics and sidebands) takes its Gaussian value, 3, 15 or 105:
   "nothing impulsive here", as the kurtosis of a constant in
-  :mod:`pipeline.features._time_domain`;
+  :mod:`gearpipe.features._time_domain`;
 * amplitudes and RMS values in a denominator are floored at ``floor`` times
   the RMS of ``x`` (default ``1e-6``); when a denominator needs the floor (no
   mesh harmonic in the TSA: usually a wrong ``z`` or a TSA of the wrong
@@ -266,7 +266,7 @@ def tsa_components(tsa, z, *, n_sidebands=1, axis=-1):
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.features import tsa_components
+    >>> from gearpipe.features import tsa_components
     >>> theta = np.arange(256) / 256
     >>> x = (1 + 0.2 * np.cos(2 * np.pi * theta)) * np.cos(2 * np.pi * 20 * theta)
     >>> y, d, r = tsa_components(x, 20)
@@ -314,7 +314,7 @@ def reference_variances(tsa, z, *, band=None, axis=-1):
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.features import gear_indicators, reference_variances
+    >>> from gearpipe.features import gear_indicators, reference_variances
     >>> rng = np.random.default_rng(0)
     >>> theta = np.arange(256) / 256
     >>> healthy = np.cos(2 * np.pi * 20 * theta) + 0.1 * rng.standard_normal((8, 256))
@@ -430,7 +430,7 @@ def gear_indicators(tsa, z, *, reference_variance=None, band=None, n_sidebands=1
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.features import INDICATOR_NAMES, gear_indicators
+    >>> from gearpipe.features import INDICATOR_NAMES, gear_indicators
     >>> theta = np.arange(512) / 512
     >>> x = (1 + 0.2 * np.cos(2 * np.pi * theta)) * np.cos(2 * np.pi * 20 * theta)
     >>> x[100] += 1.0                                  # an impulse on one tooth
@@ -541,7 +541,7 @@ def sideband_ratio_names(harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3)):
 
     Examples
     --------
-    >>> from pipeline.features import sideband_ratio_names
+    >>> from gearpipe.features import sideband_ratio_names
     >>> sideband_ratio_names((1, 2), (1,))
     ('log_sbr_h1_s1', 'log_sbr_h2_s1')
     """
@@ -610,7 +610,7 @@ def sideband_ratios(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3), floo
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.features import sideband_ratios
+    >>> from gearpipe.features import sideband_ratios
     >>> theta = np.arange(256) / 256
     >>> x = (1 + 0.1 * np.cos(2 * np.pi * theta)) * np.cos(2 * np.pi * 20 * theta)
     >>> np.round(sideband_ratios(x, 20, harmonics=(1,), sidebands=(1,)), 6)
@@ -686,7 +686,7 @@ def indicator_features(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3), r
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.features import indicator_features
+    >>> from gearpipe.features import indicator_features
     >>> theta = np.arange(256) / 256
     >>> x = (1 + 0.1 * np.cos(2 * np.pi * theta)) * np.cos(2 * np.pi * 20 * theta)
     >>> values, names = indicator_features(x, 20, harmonics=(1,), sidebands=(1, 2))
@@ -713,7 +713,7 @@ def mean_sideband_ratio_names(sidebands=(1, 2, 3)):
 
     Examples
     --------
-    >>> from pipeline.features import mean_sideband_ratio_names
+    >>> from gearpipe.features import mean_sideband_ratio_names
     >>> mean_sideband_ratio_names((1, 2))
     ('log_sbr_mean_s1', 'log_sbr_mean_s2', 'log_sbr_mean')
     """
@@ -756,7 +756,7 @@ def mean_sideband_ratios(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3),
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.features import mean_sideband_ratios
+    >>> from gearpipe.features import mean_sideband_ratios
     >>> u = np.arange(256) / 256
     >>> tsa = sum((1 + 0.1 * np.cos(2 * np.pi * u)) * np.cos(2 * np.pi * k * 20 * u) for k in (1, 2))
     >>> np.round(mean_sideband_ratios(tsa, 20, harmonics=(1, 2), sidebands=(1,)), 3)  # log10(0.1)
@@ -787,7 +787,7 @@ def envelope_band_names(orders):
 
     Examples
     --------
-    >>> from pipeline.features import envelope_band_names
+    >>> from gearpipe.features import envelope_band_names
     >>> envelope_band_names((3.57, 5.43))
     ('env_o3.57', 'env_o5.43')
     """
@@ -799,7 +799,7 @@ def envelope_order_bands(x_angle, samples_per_rev, orders, *, half_width=0.5, ba
     """Share of the envelope's RMS in narrow bands around chosen orders (e.g. bearing defect orders).
 
     The envelope-order spectrum ``E`` of the signal (optionally band-passed
-    first, :func:`pipeline.order.envelope_order_spectrum`) gives, for each
+    first, :func:`gearpipe.order.envelope_order_spectrum`) gives, for each
     order ``o``, ``sqrt(sum_{|f - o| <= half_width} E(f)^2 / sum_f E(f)^2)``:
     the fraction of the RMS of the envelope (its mean removed) that lies
     within ``+-half_width`` of ``o``. A modulation at ``o`` that dominates
@@ -812,7 +812,7 @@ def envelope_order_bands(x_angle, samples_per_rev, orders, *, half_width=0.5, ba
     ----------
     x_angle : array_like of shape (..., n_angles)
         Signal sampled uniformly in shaft angle (e.g. from
-        :func:`pipeline.order.order_track`); leading axes are a batch.
+        :func:`gearpipe.order.order_track`); leading axes are a batch.
     samples_per_rev : float
         Samples per revolution of ``x_angle`` (samples/rev).
     orders : sequence of float
@@ -824,7 +824,7 @@ def envelope_order_bands(x_angle, samples_per_rev, orders, *, half_width=0.5, ba
         bin of the spectrum (resolution ``1 / n_revs``).
     band : tuple of float (low, high) or None, default=None
         Pass band in orders before the envelope, as for
-        :func:`pipeline.order.envelope_order_spectrum` (e.g. a resonance
+        :func:`gearpipe.order.envelope_order_spectrum` (e.g. a resonance
         excited by the impacts); ``None`` uses the whole signal.
     %(axis_angle)s
 
@@ -839,11 +839,11 @@ def envelope_order_bands(x_angle, samples_per_rev, orders, *, half_width=0.5, ba
     ------
     ParameterError
         If an order band lies outside (0, Nyquist), holds no bin, or as for
-        :func:`pipeline.order.envelope_order_spectrum`.
+        :func:`gearpipe.order.envelope_order_spectrum`.
 
     See Also
     --------
-    pipeline.order.envelope_order_spectrum
+    gearpipe.order.envelope_order_spectrum
 
     References
     ----------
@@ -854,7 +854,7 @@ def envelope_order_bands(x_angle, samples_per_rev, orders, *, half_width=0.5, ba
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.features import envelope_order_bands
+    >>> from gearpipe.features import envelope_order_bands
     >>> theta = np.arange(128 * 32) / 128
     >>> x = (1 + 0.5 * np.cos(2 * np.pi * 3 * theta)) * np.cos(2 * np.pi * 20 * theta)
     >>> np.round(envelope_order_bands(x, 128, (3.0, 7.0), band=(10, 30)), 2)

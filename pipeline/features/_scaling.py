@@ -329,7 +329,7 @@ class ConditionAppender(TransformerMixin, BaseEstimator):
         if not isinstance(X, pd.DataFrame):
             raise TypeError(
                 f"{owner}: X must be a pandas DataFrame with the columns {columns[:3]}..., got "
-                f"{type(X).__name__}. Pass the DataFrame of pipeline.features.extract_features, or use "
+                f"{type(X).__name__}. Pass the DataFrame of gearpipe.features.extract_features, or use "
                 "UnitRangeScaler on arrays."
             )
         present = [str(c) for c in X.columns]

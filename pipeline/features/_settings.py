@@ -3,7 +3,7 @@
 The dict travels with the data: it is ``table.attrs['features']`` of a
 feature table, it is logged with a model, and every later extraction from
 raw signals (``gearpipe predict``, the logged model's raw-window input)
-goes through :func:`pipeline.features.features_from_settings`, so that a model sees features
+goes through :func:`gearpipe.features.features_from_settings`, so that a model sees features
 made exactly as in training. New settings (window kinds, feature families)
 are new keys of the dict, read here.
 """
@@ -28,7 +28,7 @@ def feature_settings(table_or_attrs: pd.DataFrame | dict[str, Any]) -> dict[str,
     ----------
     table_or_attrs : pandas.DataFrame or dict
         A table from :func:`extract_with_settings` /
-        :func:`pipeline.features.extract_features`, or its settings dict.
+        :func:`gearpipe.features.extract_features`, or its settings dict.
 
     Returns
     -------

@@ -245,7 +245,7 @@ def _prepare_components(components, name="components", *, min_samples=1):
     if arr.ndim < 2:
         raise ParameterError(
             f"{name!r} must have shape (n_components, ..., n_times) with at least 2 dimensions, "
-            f"got shape {arr.shape}. Pass the output of pipeline.decompose.decompose."
+            f"got shape {arr.shape}. Pass the output of gearpipe.decompose.decompose."
         )
     if arr.shape[0] < 2:
         raise ParameterError(

@@ -150,12 +150,12 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         Window length and hop in samples (time domain); None for whole signals.
     window_revs, hop_revs : int or None
         Window length and hop in input-shaft revolutions, after order tracking
-        (:func:`pipeline.order.angle_windows`); excludes ``window``. The
+        (:func:`gearpipe.order.angle_windows`); excludes ``window``. The
         indicator family needs it.
     samples_per_rev : int, default=512
         Angle-domain samples per revolution (windows in revolutions).
     speed_source : str, default='auto'
-        Where the shaft angle comes from (:func:`pipeline.order.angle_windows`).
+        Where the shaft angle comes from (:func:`gearpipe.order.angle_windows`).
     gear_teeth : int or None
         Teeth of the input-shaft gear (the gear whose TSA is analysed);
         None: ``meta['z1']`` or the simulator's configuration.
@@ -170,7 +170,7 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         As in :func:`extract_features`.
     raw_statistics : bool, default=False
         Also the seven raw statistics of each window (columns
-        :data:`pipeline.models.RAW_STAT_COLUMNS`, for the plain baseline); not
+        :data:`gearpipe.models.RAW_STAT_COLUMNS`, for the plain baseline); not
         feature columns.
 
     Returns

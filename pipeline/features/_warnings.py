@@ -15,10 +15,10 @@ class OutOfRangeWarning(UserWarning):
 def _skip_dirs():
     import sklearn
 
-    import pipeline
+    import gearpipe
 
     return (
-        os.path.dirname(os.path.abspath(pipeline.__file__)) + os.sep,
+        os.path.dirname(os.path.abspath(gearpipe.__file__)) + os.sep,
         os.path.dirname(os.path.abspath(sklearn.__file__)) + os.sep,
     )
 

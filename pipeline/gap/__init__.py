@@ -1,7 +1,7 @@
 """Sim-to-real gap diagnosis: effect library, gap measures, calibration and ranking.
 
 Effects (:data:`EFFECTS`) add what the simulator leaves out to a simulated
-:class:`~pipeline.io.SignalBatch`; measures quantify how far a simulated
+:class:`~gearpipe.io.SignalBatch`; measures quantify how far a simulated
 dataset is from a recorded one (:func:`task_gap`, after :func:`check_compatible`);
 :func:`calibrate_effect`, :func:`rank_effects`
 and :func:`diagnose_effects` fit each candidate effect to the recording and

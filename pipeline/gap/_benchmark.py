@@ -100,7 +100,7 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         An independent simulation of the same grid, the 'recording' before
         the hidden effect (see :func:`benchmark_batches`).
     effects : sequence of str, optional
-        Effects to hide (names in :data:`~pipeline.gap.EFFECTS` with
+        Effects to hide (names in :data:`~gearpipe.gap.EFFECTS` with
         ``benchmark_ranges``); by default all of them.  The candidates of
         every diagnosis are always the whole library.
     strengths : sequence of {1, 2, 3}, default=(1, 2, 3)

@@ -1,6 +1,6 @@
 """Calibrate candidate effects to a recording, rank them, and name the cause of a gap.
 
-For every candidate :class:`~pipeline.gap.Effect`, its numeric parameters are
+For every candidate :class:`~gearpipe.gap.Effect`, its numeric parameters are
 fitted so that ``effect.apply(sim_batch)`` best matches the recorded feature
 table on a gap measure (:func:`gap_score`); the effects are then ranked by how
 much of the gap they remove (the *shrinkage*), with a bootstrap confidence
@@ -9,7 +9,7 @@ interval, and :func:`diagnose_effects` names the best one, or says
 
 Optimiser
 ---------
-Parameters are mapped to the unit box ``[0, 1]^d`` (:mod:`pipeline.gap._space`:
+Parameters are mapped to the unit box ``[0, 1]^d`` (:mod:`gearpipe.gap._space`:
 linear, logarithmic for bounds spanning a factor of 100 or more, rounded for
 integers, one coordinate per element of a sequence, frequencies capped at
 0.45 fs).  The search is a seeded space-filling start followed by an
@@ -33,12 +33,12 @@ the smallest gap on the calibration measure.
 
 Data-driven starts
 ------------------
-:func:`rank_effects` (and so :func:`~pipeline.gap.diagnose_gap`) given the
-recorded batch asks every candidate for its :meth:`~pipeline.gap.Effect.guess`:
+:func:`rank_effects` (and so :func:`~gearpipe.gap.diagnose_gap`) given the
+recorded batch asks every candidate for its :meth:`~gearpipe.gap.Effect.guess`:
 values in ``bounds`` replace the effect's own values as the first start (a
 transmission path's resonance where the recording's spectrum most exceeds the
 simulation's), other values are fixed on the effect (the per-tooth error
-pattern that :class:`~pipeline.gap.ToothProfileErrors` measures by
+pattern that :class:`~gearpipe.gap.ToothProfileErrors` measures by
 demodulating the recording's mesh harmonics: a randomly drawn gear is another
 gear than the recording's, and no RMS makes its sidebands match).
 
@@ -294,7 +294,7 @@ def gap_score(sim_features, real_features, *, measure="mmd", random_state=0):
         ``2 asinh(z / 2)`` so that a feature hundreds of standard deviations
         away does not leave every kernel at zero.  ``'auc'``:
         cross-validated domain-classifier AUC minus 0.5
-        (:func:`~pipeline.gap.domain_classifier_auc`, up to 5 folds).
+        (:func:`~gearpipe.gap.domain_classifier_auc`, up to 5 folds).
         ``'wasserstein'``: the mean over features of the 1-D Wasserstein
         distance of the compressed standard scores (positive even for two
         samples of one distribution).
@@ -554,7 +554,7 @@ def calibrate_effect(effect, sim_batch, real_features, *, feature_fn, measure="m
     ----------
     effect : Effect, Effect subclass or str
         The candidate (an instance keeps its fixed parameters; a class or a
-        name in :data:`~pipeline.gap.EFFECTS` starts from the defaults).
+        name in :data:`~gearpipe.gap.EFFECTS` starts from the defaults).
         It is not modified.
     sim_batch : SignalBatch
         The plain simulation.
@@ -696,7 +696,7 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
         Called with a line of text after every calibrated candidate.
     real_batch : SignalBatch, optional
         The recording whose features are ``real_features``; when given, each
-        effect's :meth:`~pipeline.gap.Effect.guess` from it starts the
+        effect's :meth:`~gearpipe.gap.Effect.guess` from it starts the
         search (values in ``bounds``) or is fixed on the effect (e.g. the
         per-tooth error pattern that :class:`ToothProfileErrors` measures
         by demodulation: a random gear is another gear than the recording's).

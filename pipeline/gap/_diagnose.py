@@ -1,17 +1,17 @@
 """The whole gap diagnosis of a simulated against a recorded dataset.
 
-:func:`diagnose_gap` runs, on two :class:`~pipeline.io.SignalBatch`:
+:func:`diagnose_gap` runs, on two :class:`~gearpipe.io.SignalBatch`:
 
 1. the compatibility check (shared classes and conditions, sampling rates),
    keeping the (condition, class) groups both sides hold;
 2. the baseline gap on level-free order-domain features
-   (:func:`~pipeline.gap.gap_features`): MMD with its permutation p-value and
+   (:func:`~gearpipe.gap.gap_features`): MMD with its permutation p-value and
    domain-classifier AUC, each with a bootstrap interval;
-3. where it lies (:func:`~pipeline.gap.localise_gap`: features, conditions,
+3. where it lies (:func:`~gearpipe.gap.localise_gap`: features, conditions,
    classes; band log-power gaps of the averaged order spectra, and of the
    frequency spectra when both sampling rates are known);
 4. every candidate effect calibrated and ranked
-   (:func:`~pipeline.gap.rank_effects`);
+   (:func:`~gearpipe.gap.rank_effects`);
 5. a greedy combination: the top effect, when it removes the gap
    significantly and opens no new gap, then each next candidate calibrated
    on top of the effects already chosen and kept when it removes a
@@ -88,7 +88,7 @@ class GapDiagnosis:
         in the order applied: ``EFFECTS[name](**params).apply(batch,
         random_state=seed)`` one after the other reproduces the explained
         simulation; ``unidentified`` lists the fitted coordinates the data
-        cannot pin down (:func:`~pipeline.gap._calibrate.unidentified_params`).
+        cannot pin down (:func:`~gearpipe.gap._calibrate.unidentified_params`).
     measures : pandas.DataFrame
         Index ``mmd``, ``auc`` and, when both sides hold two classes or
         more, ``classifier`` (the balanced accuracy on the recording of a
@@ -96,21 +96,21 @@ class GapDiagnosis:
         the simulation with the effects, ``residual``, intervals over the
         recorded rows; ``reference`` the accuracy cross-validated within the
         recording; ``shrinkage`` the share of the classifier gap, reference
-        minus accuracy, removed: :func:`~pipeline.gap.classifier_gap`); columns ``baseline``, ``baseline_low``,
+        minus accuracy, removed: :func:`~gearpipe.gap.classifier_gap`); columns ``baseline``, ``baseline_low``,
         ``baseline_high``, ``residual``, ``residual_low``, ``residual_high``,
         ``shrinkage`` (share removed; for the AUC, of its excess over 0.5),
         and ``pvalue_baseline``, ``pvalue_residual`` (MMD permutation test).
-        ``mmd`` is the multi-bandwidth MMD² of :func:`~pipeline.gap.gap_score`,
+        ``mmd`` is the multi-bandwidth MMD² of :func:`~gearpipe.gap.gap_score`,
         ``auc`` the cross-validated domain AUC.
     ranking : pandas.DataFrame
-        :func:`~pipeline.gap.rank_effects`, every candidate.
+        :func:`~gearpipe.gap.rank_effects`, every candidate.
     combination : pandas.DataFrame
         One row per greedy step: ``step``, ``effect``, ``params``,
         ``score_before`` and ``score_after`` (gap before and after adding the
         effect), ``step_shrinkage`` with ``step_low``, ``step_high``,
         ``total_shrinkage``, ``accepted``, ``reason``.
     localisation, residual_localisation : dict of pandas.DataFrame
-        :func:`~pipeline.gap.localise_gap` of the plain simulation and of the
+        :func:`~gearpipe.gap.localise_gap` of the plain simulation and of the
         simulation with the chosen effects (the same as the baseline when
         unexplained).
     bands : pandas.DataFrame
@@ -121,7 +121,7 @@ class GapDiagnosis:
         The same in Hz when both sampling rates are known and equal.
     remaining : dict of pandas.DataFrame
         ``'features'`` and ``'bands'``: the localised parts whose gap the
-        effects left (:func:`~pipeline.gap.residual_parts`).
+        effects left (:func:`~gearpipe.gap.residual_parts`).
     spectra : dict
         ``orders`` and the averaged relative power spectra ``sim``, ``real``
         and ``explained``; ``bands`` the band intervals.
@@ -451,7 +451,7 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
         given (the features are in orders).
     effects : sequence of (Effect, Effect subclass or str), optional
         The candidates; by default one of every effect in
-        :data:`~pipeline.gap.EFFECTS` at its default parameters.
+        :data:`~gearpipe.gap.EFFECTS` at its default parameters.
     feature_fn : callable, optional
         ``batch -> feature table``; by default :func:`gap_features` with the
         simulation's mesh order.
@@ -471,7 +471,7 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
         The domain classifier must agree with the MMD before an effect is
         named: the effect removes at least this share of the AUC's excess over
         0.5, or the classifier can no longer tell the simulation with it from
-        the recording (:func:`~pipeline.gap.auc_agrees`).
+        the recording (:func:`~gearpipe.gap.auc_agrees`).
     max_effects : int, default=3
         Most effects combined.
     max_candidates : int, default=4
@@ -496,7 +496,7 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
     ParameterError
         If the datasets share no class, condition or (condition, class)
         group, their sampling rates differ, they disagree on the mesh order,
-        or as :func:`~pipeline.gap.rank_effects`.
+        or as :func:`~gearpipe.gap.rank_effects`.
     DataFormatError
         If a meta lacks the ``label`` or ``condition`` column.
 

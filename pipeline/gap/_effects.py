@@ -5,7 +5,7 @@ that the simulator computes: the structure between mesh and sensor, noise,
 speed ripple, shaft eccentricity, a bearing defect, mains pick-up and the
 sensor/ADC itself, plus post-processing approximations of two in-mesh effects
 (per-tooth profile errors and backlash rattle, see below).  Applied to a
-:class:`~pipeline.io.SignalBatch`, an effect returns a **new** batch; the input
+:class:`~gearpipe.io.SignalBatch`, an effect returns a **new** batch; the input
 is never modified.
 
 The plug-in protocol
@@ -67,7 +67,7 @@ ringing at a structural resonance.  They do not reproduce the nonlinear
 dynamics (the response of the system's modes to the changed excitation, load
 dependence, the jump phenomena of contact loss).  The exact versions are
 simulator options: the ``relief`` and ``backlash`` options and the fault
-options of :func:`pipeline.simulate.generate_batch`; a diagnosis that needs
+options of :func:`gearpipe.simulate.generate_batch`; a diagnosis that needs
 the exact physics must re-simulate rather than post-process.
 """
 from __future__ import annotations
@@ -354,8 +354,8 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.simulate import demo_signals
-    >>> from pipeline.gap import AdditiveNoise
+    >>> from gearpipe.simulate import demo_signals
+    >>> from gearpipe.gap import AdditiveNoise
     >>> batch = demo_signals(n_sets=2)
     >>> noisy = AdditiveNoise(snr_db=10.0, colour=1.0).apply(batch, random_state=0)
     >>> noise = noisy.signals.astype(float) - batch.signals
@@ -365,7 +365,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
     >>> AdditiveNoise(snr_db=100.0).apply(batch)
     Traceback (most recent call last):
     ...
-    pipeline._validation.ParameterError: AdditiveNoise: 'snr_db' must lie in [-20, 80], got 100. ...
+    gearpipe._validation.ParameterError: AdditiveNoise: 'snr_db' must lie in [-20, 80], got 100. ...
     """
 
     bounds: dict = {}
@@ -401,7 +401,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
 
         Examples
         --------
-        >>> from pipeline.gap import AdditiveNoise
+        >>> from gearpipe.gap import AdditiveNoise
         >>> effect = AdditiveNoise.random_instance(3, random_state=0)
         >>> low, high = AdditiveNoise.benchmark_ranges["snr_db"][2]
         >>> bool(low <= effect.snr_db <= high)
@@ -409,7 +409,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
         >>> AdditiveNoise.random_instance(4)
         Traceback (most recent call last):
         ...
-        pipeline._validation.ParameterError: AdditiveNoise.random_instance: 'strength' must be 1 (weak), ...
+        gearpipe._validation.ParameterError: AdditiveNoise.random_instance: 'strength' must be 1 (weak), ...
         """
         name = cls.__name__
         if isinstance(strength, bool) or not isinstance(strength, numbers.Integral) or strength not in (1, 2, 3):
@@ -453,8 +453,8 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
 
         Examples
         --------
-        >>> from pipeline.simulate import demo_signals
-        >>> from pipeline.gap import AdditiveNoise
+        >>> from gearpipe.simulate import demo_signals
+        >>> from gearpipe.gap import AdditiveNoise
         >>> batch = demo_signals(n_sets=1)
         >>> AdditiveNoise().guess(batch, batch)
         {}
@@ -999,7 +999,7 @@ class ToothProfileErrors(Effect):
     This only approximates profile errors on a finished signal: the exact
     version changes the transmission error inside the mesh, see the
     ``relief`` option and the fault options of
-    :func:`pipeline.simulate.generate_batch`.
+    :func:`gearpipe.simulate.generate_batch`.
 
     A real gear has one fixed error pattern: ``amplitude_errors`` and
     ``spacing_errors`` fix the *shape* of the pattern (one error per tooth,
@@ -1099,7 +1099,7 @@ class ToothProfileErrors(Effect):
         [1]_, done on both batches and compared:
 
         1. every signal (channel 0) is resampled to the input-shaft angle at
-           its nominal constant speed (:func:`~pipeline.gap.gap_features`'s
+           its nominal constant speed (:func:`~gearpipe.gap.gap_features`'s
            angle domain, ``S`` samples per revolution: the largest multiple of
            ``2 z1`` not above the input samples per revolution, so that tooth
            centres fall on samples) and averaged synchronously over its
@@ -1361,7 +1361,7 @@ class BacklashRattle(Effect):
 
     This only approximates backlash on a finished signal: the exact version
     (contact loss in the mesh, with its nonlinear dynamics) is the ``backlash``
-    option of :func:`pipeline.simulate.generate_batch`.
+    option of :func:`gearpipe.simulate.generate_batch`.
 
     Parameters
     ----------

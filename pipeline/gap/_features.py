@@ -109,9 +109,9 @@ def order_spectra(batch, *, samples_per_rev=256, channel=0, n_revs=None):
 
     Each signal is resampled to ``samples_per_rev`` samples per revolution at
     its nominal constant speed (:func:`input_samples_per_rev`, cubic
-    interpolation with anti-aliasing, :func:`pipeline.order.order_track`),
+    interpolation with anti-aliasing, :func:`gearpipe.order.order_track`),
     cut to the number of whole revolutions every signal covers, and
-    transformed with a Hann window (:func:`pipeline.order.order_spectrum`).
+    transformed with a Hann window (:func:`gearpipe.order.order_spectrum`).
 
     Parameters
     ----------
@@ -190,7 +190,7 @@ def _subtract(lo, hi, covered):
 
 
 def gap_bands(z1, *, n_harmonics=3, sideband_orders=(1, 2, 3), width=0.5, top=102.4, n_floor_bands=6):
-    """The order bands of :func:`gap_features`, for :func:`~pipeline.gap.band_log_power_gap`.
+    """The order bands of :func:`gap_features`, for :func:`~gearpipe.gap.band_log_power_gap`.
 
     Parameters
     ----------

@@ -4,7 +4,7 @@
 table down by feature (1-D Wasserstein distance with a bootstrap interval,
 mean shift, spread ratio, and the permutation importance of the feature in a
 domain classifier), by operating condition and by class (the gap score of
-:func:`~pipeline.gap.gap_score` and the domain AUC within each group).
+:func:`~gearpipe.gap.gap_score` and the domain AUC within each group).
 :func:`residual_parts` compares two such breakdowns, of the plain simulation
 and of the simulation with effects, and keeps the parts whose gap the effects
 did not remove.
@@ -12,7 +12,7 @@ did not remove.
 Units
 -----
 Both tables are standardised with the mean and standard deviation of the
-**recorded** features (as in :func:`~pipeline.gap.gap_score`), so the
+**recorded** features (as in :func:`~gearpipe.gap.gap_score`), so the
 Wasserstein distance and the mean shift of a feature are in units of the
 recorded feature's standard deviation: a shift of the whole simulated
 distribution by ``d`` recorded standard deviations gives ``wasserstein = |d|``
@@ -192,7 +192,7 @@ def localise_bands(sim_spectra, real_spectra, orders, bands, *, z1, hz_per_order
         The order axis (cycles per input-shaft revolution).
     bands : dict
         Band name -> (low, high) or a list of them, in orders
-        (:func:`~pipeline.gap._features.gap_bands`): ``mesh{h}``,
+        (:func:`~gearpipe.gap._features.gap_bands`): ``mesh{h}``,
         ``mesh{h}_sb{k}`` and ``floor{j}``.
     z1 : float
         Mesh order.
@@ -375,7 +375,7 @@ def localise_gap(sim_features, real_features, *, sim_meta=None, real_meta=None, 
 
         ``'conditions'`` : pandas.DataFrame, one row per condition present in
         both tables, sorted by ``mmd``: ``rank``, ``condition`` (the value),
-        ``n_sim``, ``n_real``, ``mmd`` (:func:`~pipeline.gap.gap_score`
+        ``n_sim``, ``n_real``, ``mmd`` (:func:`~gearpipe.gap.gap_score`
         ``'mmd'`` within the group, standardised by the group's recorded
         rows), ``auc`` (domain-classifier AUC within the group, 0.5 when the
         domains cannot be told apart), ``low_power`` (fewer than
@@ -391,7 +391,7 @@ def localise_gap(sim_features, real_features, *, sim_meta=None, real_meta=None, 
 
         ``'overall'`` : dict with ``n_sim``, ``n_real`` and ``auc``, the
         out-of-fold domain AUC over all rows that ``importance`` is a drop of
-        (the same folds as :func:`~pipeline.gap.domain_classifier_auc` with
+        (the same folds as :func:`~gearpipe.gap.domain_classifier_auc` with
         ``cv=min(5, n_sim, n_real)`` and this ``random_state``).
 
     Raises
@@ -537,7 +537,7 @@ def residual_parts(before, after, *, threshold=0.5, min_after=0.0):
     before : pandas.DataFrame
         Breakdown of the gap of the plain simulation: the ``'features'`` table
         of :func:`localise_gap` (keyed by ``feature``, gap in
-        ``wasserstein``), or a :func:`~pipeline.gap.band_log_power_gap` table
+        ``wasserstein``), or a :func:`~gearpipe.gap.band_log_power_gap` table
         (keyed by ``band``, gap in ``abs_gap_db``, dB).
     after : pandas.DataFrame
         The same breakdown of the simulation with the effects, of the same

@@ -1,8 +1,8 @@
 """The report of a gap diagnosis: a folder of Markdown, JSON, CSV tables and figures, and its MLflow run.
 
-:func:`write_report` writes a :class:`~pipeline.gap.GapDiagnosis` to a folder,
+:func:`write_report` writes a :class:`~gearpipe.gap.GapDiagnosis` to a folder,
 atomically (built in a temporary sibling folder, then renamed into place, as
-:func:`~pipeline.io.write_dataset` does)::
+:func:`~gearpipe.io.write_dataset` does)::
 
     report.md                  the verdict in plain words, the tables, the figures, the settings
     diagnosis.json             GapDiagnosis.to_dict()

@@ -191,7 +191,7 @@ def task_gap(sim_table, real_table, make_pipeline, *, label="severity", conditio
         The operating-condition column; gives the per-condition accuracy.
     test_size : float or int, default=0.3
         Fraction or number of simulated *recordings* held out for the
-        simulated test (:func:`pipeline.io.split_by_recording`, stratified
+        simulated test (:func:`gearpipe.io.split_by_recording`, stratified
         by ``label``).
     random_state : None, int or numpy.random.Generator, default=0
         Seed of the simulated split (the classifier's seed is set by
@@ -232,7 +232,7 @@ def task_gap(sim_table, real_table, make_pipeline, *, label="severity", conditio
 
     See Also
     --------
-    pipeline.evaluate.sim_to_real_eval : train on all the simulation, test on the recordings.
+    gearpipe.evaluate.sim_to_real_eval : train on all the simulation, test on the recordings.
     """
     from ..evaluate import evaluate_predictions
     from ..evaluate._protocols import _new_model

@@ -188,7 +188,7 @@ def write_dataset(batch, path, *, overwrite=False):
     """Write ``batch`` to the directory ``path`` atomically.
 
     The files go to a temporary sibling directory first, which is moved to
-    ``path`` only once everything is written (see :mod:`pipeline.io._atomic`:
+    ``path`` only once everything is written (see :mod:`gearpipe.io._atomic`:
     exclusive unless ``overwrite``, an atomic swap otherwise, stale temporary
     folders of dead writers removed).
 

@@ -586,7 +586,7 @@ def import_recorded(manifest_path, out_dir, *, fs=None, window=None, hop=None, o
 
     See Also
     --------
-    read_recorded, pipeline.io.load_dataset
+    read_recorded, gearpipe.io.load_dataset
     """
     out_dir = check_dataset_target(out_dir, overwrite)  # before reading every file
     batch = read_recorded(manifest_path, fs=fs, window=window, hop=hop, progress=progress)

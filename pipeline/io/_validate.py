@@ -3,7 +3,7 @@
 :func:`load_dataset`, :func:`write_dataset` and :func:`read_table` call these
 checks, and the learning commands add :func:`check_labels` (two classes at
 least) and :func:`check_live_signals` (no dead sensor read as healthy).  Each
-raises :class:`~pipeline._validation.DataFormatError` naming the file, the
+raises :class:`~gearpipe._validation.DataFormatError` naming the file, the
 field or column, the rows and the values that are wrong.
 """
 from __future__ import annotations

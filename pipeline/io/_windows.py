@@ -65,7 +65,7 @@ def window_batch(batch, length, hop=None):
     Examples
     --------
     >>> import numpy as np, pandas as pd
-    >>> from pipeline.io import SignalBatch, REQUIRED_META
+    >>> from gearpipe.io import SignalBatch, REQUIRED_META
     >>> meta = pd.DataFrame([dict(signal_id="r0", recording_id="r0", fault_type="healthy",
     ...     severity=0, severity_value=0.0, speed_hz=30.0, load=50.0, mesh_hz=960.0,
     ...     condition="load50")])

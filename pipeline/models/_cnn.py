@@ -9,7 +9,7 @@ which makes it the natural deep baseline next to the feature pipelines of
 gearpipe.
 
 torch is imported only when a network is built or run, so importing
-:mod:`pipeline.models` stays cheap.
+:mod:`gearpipe.models` stays cheap.
 """
 from __future__ import annotations
 
@@ -193,8 +193,8 @@ class WDCNNClassifier(ClassifierMixin, BaseEstimator):
         without ``groups`` of random windows, which is right only when the
         windows are independent: windows cut from one recording are
         near-copies, so pass ``groups``. The split is shared with
-        :class:`~pipeline.models.MLPClassifierTorch`
-        (:func:`~pipeline.models._early_stopping.early_stopping_split`).
+        :class:`~gearpipe.models.MLPClassifierTorch`
+        (:func:`~gearpipe.models._early_stopping.early_stopping_split`).
         ``False`` trains on all the data for ``max_epochs``.
     validation_fraction : float, default=0.2
         Fraction of the groups (or windows) of each class held out, in (0, 1).
@@ -251,7 +251,7 @@ class WDCNNClassifier(ClassifierMixin, BaseEstimator):
     See Also
     --------
     wdcnn_min_length : the minimum input length of an architecture.
-    pipeline.models._raw_stats.RawStatsTransformer : the plain baseline's features.
+    gearpipe.models._raw_stats.RawStatsTransformer : the plain baseline's features.
 
     Notes
     -----
@@ -400,7 +400,7 @@ class WDCNNClassifier(ClassifierMixin, BaseEstimator):
                 raise ParameterError(
                     f"'X' has {arr.shape[-1]} samples per window, but WDCNNClassifier was fitted on windows "
                     f"of {self.n_times_in_} samples; its dense layer requires the same length. Cut windows "
-                    f"of {self.n_times_in_} samples (pipeline.io.window_batch)."
+                    f"of {self.n_times_in_} samples (gearpipe.io.window_batch)."
                 )
             if arr.shape[1] != self.n_channels_in_:
                 raise ParameterError(

@@ -103,7 +103,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
     -----
     The input weights are not scaled to the data: they suit features of
     order one, such as the [0, 1] features of
-    :class:`~pipeline.features.UnitRangeScaler`. Scale other data first.
+    :class:`~gearpipe.features.UnitRangeScaler`. Scale other data first.
 
     ``predict_proba`` is the softmax of the raw outputs ``H beta``: a score
     in [0, 1] that sums to one and ranks like the outputs, but it is not

@@ -136,9 +136,9 @@ class MLPClassifierTorch(ClassifierMixin, BaseEstimator):
     stratified by class and grouped by recording: every class with two or
     more recordings has whole recordings on both sides, and a class with a
     single recording gives a contiguous block of its windows, with a
-    warning (:func:`~pipeline.models._early_stopping.early_stopping_split`).
+    warning (:func:`~gearpipe.models._early_stopping.early_stopping_split`).
     A fit whose training accuracy stays near chance warns
-    (:class:`~pipeline.models._chance.NearChanceWarning`) with the likely
+    (:class:`~gearpipe.models._chance.NearChanceWarning`) with the likely
     causes.
 
     Parameters

@@ -2,7 +2,7 @@
 
 No decomposition, no spectrum: the standard deviation, RMS, kurtosis,
 skewness, crest factor, peak-to-peak value and mean absolute value of each
-raw vibration window, computed by :func:`pipeline.features.time_domain_features`.
+raw vibration window, computed by :func:`gearpipe.features.time_domain_features`.
 Logistic regression on these seven numbers (standardised on the training data
 only) is the bar that any richer model of gearpipe has to clear: on GFD
 channel ``a1`` with 1024-sample windows, split by recording, it reaches about
@@ -26,7 +26,7 @@ from ..features import TIME_DOMAIN_NAMES, time_domain_features
 __all__ = ["RAW_STAT_NAMES", "RAW_STAT_COLUMNS", "raw_window_statistics", "RawStatsTransformer", "make_raw_baseline"]
 
 #: Names of the seven raw-window statistics, in the order of the last axis of
-#: :func:`raw_window_statistics` (the names of :data:`pipeline.features.TIME_DOMAIN_NAMES`).
+#: :func:`raw_window_statistics` (the names of :data:`gearpipe.features.TIME_DOMAIN_NAMES`).
 RAW_STAT_NAMES = ("std", "rms", "kurtosis", "skewness", "crest_factor", "peak_to_peak", "mean_abs")
 
 #: Their columns in a feature table (``feature_table(..., raw_statistics=True)``).
@@ -85,12 +85,12 @@ def raw_window_statistics(x, *, axis=-1):
     See Also
     --------
     RawStatsTransformer : the same as a scikit-learn transformer.
-    pipeline.features.time_domain_features : all 13 time-domain parameters,
+    gearpipe.features.time_domain_features : all 13 time-domain parameters,
         of which these are seven.
 
     Notes
     -----
-    The values come from :func:`pipeline.features.time_domain_features`, so
+    The values come from :func:`gearpipe.features.time_domain_features`, so
     the conventions for degenerate windows are the same: a constant window
     has skewness 0 and kurtosis 3, an all-zero window crest factor 1.
 
@@ -124,7 +124,7 @@ class RawStatsTransformer(TransformerMixin, BaseEstimator):
     See Also
     --------
     raw_window_statistics : the function.
-    pipeline.features.FeatureExtractor : the 20 features of a decomposition.
+    gearpipe.features.FeatureExtractor : the 20 features of a decomposition.
 
     Examples
     --------

@@ -1,9 +1,9 @@
 """The seed paper's severity pipeline: scaled features, condition projection, appended condition.
 
 :class:`SeverityFeatures` turns a feature table (the output of
-:func:`pipeline.features.extract_features`) into the classifier's input:
+:func:`gearpipe.features.extract_features`) into the classifier's input:
 the 20 features scaled to [0, 1] on the training data, the working
-condition projected out of them (:class:`pipeline.project.ConditionProjection`),
+condition projected out of them (:class:`gearpipe.project.ConditionProjection`),
 and the operating condition (speed, load) appended as extra scaled columns.
 :func:`make_severity_pipeline` closes it with a classifier.
 """
@@ -63,7 +63,7 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
     ----------
     feature_columns : sequence of str or None, default=None
         Feature columns; None means every feature column of the table
-        (:func:`pipeline.features.feature_columns`: the paper's 20 and the
+        (:func:`gearpipe.features.feature_columns`: the paper's 20 and the
         indicator family, whichever are present).
     condition_columns : sequence of str, default=('speed_hz', 'load')
         Operating-condition columns appended after the features, scaled by
@@ -71,11 +71,11 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
     projection : {'nap', 'regression', 'reference', 'none'} or bool, default='nap'
         How the working condition is removed from the scaled features:
         'nap', the nuisance-attribute projection learned from the condition
-        labels (:class:`~pipeline.project.ConditionProjection`);
+        labels (:class:`~gearpipe.project.ConditionProjection`);
         'regression', the part linear in speed and load within each class
-        (:class:`~pipeline.project.ConditionRegression`, extrapolates);
+        (:class:`~gearpipe.project.ConditionRegression`, extrapolates);
         'reference', relative to healthy reference windows of each condition
-        (:class:`~pipeline.project.HealthyReference`; an unseen condition needs
+        (:class:`~gearpipe.project.HealthyReference`; an unseen condition needs
         rows flagged in ``reference_column``); 'none'. True and False mean
         'nap' and 'none'.
     condition_column : str, default='condition'

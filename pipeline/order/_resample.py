@@ -201,7 +201,7 @@ def order_track(
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.order import order_track
+    >>> from gearpipe.order import order_track
     >>> fs = 5000.0
     >>> t = np.arange(10_000) / fs
     >>> theta = 10 * t + 2.5 * t**2                    # 10 -> 20 Hz in 2 s

@@ -73,7 +73,7 @@ def order_spectrum(x_angle, samples_per_rev, *, window="hann"):
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.order import order_spectrum
+    >>> from gearpipe.order import order_spectrum
     >>> theta = np.arange(64 * 32) / 64                # 32 revolutions, 64 samples/rev
     >>> amp, orders = order_spectrum(2.0 * np.cos(2 * np.pi * 20 * theta), 64)
     >>> float(orders[np.argmax(amp)]), round(float(amp.max()), 6)
@@ -132,7 +132,7 @@ def envelope_order_spectrum(x_angle, samples_per_rev, *, band=None, window="hann
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.order import envelope_order_spectrum
+    >>> from gearpipe.order import envelope_order_spectrum
     >>> theta = np.arange(128 * 32) / 128
     >>> x = (1 + 0.5 * np.cos(2 * np.pi * theta)) * np.cos(2 * np.pi * 20 * theta)
     >>> amp, orders = envelope_order_spectrum(x, 128, band=(15, 25))
@@ -215,7 +215,7 @@ def time_synchronous_average(x_angle, samples_per_rev, *, n_revs=None):
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.order import time_synchronous_average
+    >>> from gearpipe.order import time_synchronous_average
     >>> rng = np.random.default_rng(0)
     >>> theta = np.arange(64 * 100) / 64
     >>> x = np.sin(2 * np.pi * theta) + rng.standard_normal(theta.size)

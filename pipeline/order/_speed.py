@@ -157,7 +157,7 @@ def speed_from_tach(tach_times, t, *, pulses_per_rev=1):
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.order import speed_from_tach
+    >>> from gearpipe.order import speed_from_tach
     >>> # 10 -> 40 Hz in 2 s, angle 10 t + 7.5 t**2 rev: pulses where it is 0, 1, 2, ...
     >>> pulses = (-10 + np.sqrt(100 + 30 * np.arange(50))) / 15
     >>> t = np.linspace(0.2, 1.8, 5)
@@ -284,7 +284,7 @@ def angle_from_tach(tach_times, t, *, pulses_per_rev=1, method="cubic"):
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.order import angle_from_tach
+    >>> from gearpipe.order import angle_from_tach
     >>> pulses = np.arange(5) / 25.0                   # 25 Hz, one pulse per rev
     >>> angle_from_tach(pulses, np.array([0.0, 0.02, 0.1, 0.16]))
     array([0. , 0.5, 2.5, 4. ])
@@ -325,7 +325,7 @@ def angle_from_speed(speed_hz, fs, *, initial_angle=0.0):
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.order import angle_from_speed
+    >>> from gearpipe.order import angle_from_speed
     >>> angle_from_speed(np.full(5, 25.0), fs=100.0)
     array([0.  , 0.25, 0.5 , 0.75, 1.  ])
     """
@@ -654,7 +654,7 @@ def estimate_speed(
     Examples
     --------
     >>> import numpy as np
-    >>> from pipeline.order import estimate_speed
+    >>> from gearpipe.order import estimate_speed
     >>> fs = 10_000.0
     >>> t = np.arange(20_000) / fs
     >>> theta = 15 * t + 2.5 * t**2                    # 15 -> 25 Hz in 2 s

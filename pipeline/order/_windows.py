@@ -110,7 +110,7 @@ def angle_windows(batch, revs, *, hop=None, samples_per_rev=256, speed_source="a
     SignalBatch
         Windows of shape (n_windows, [n_channels,] revs * samples_per_rev),
         ``fs=None`` (the axis is angle), ``speed`` the input-shaft speed (Hz)
-        at every angle sample; ``meta`` as :func:`pipeline.io.window_batch`
+        at every angle sample; ``meta`` as :func:`gearpipe.io.window_batch`
         (``speed_hz`` and ``mesh_hz`` the window means), plus
         ``samples_per_rev`` and ``start_rev``. Each window starts on a
         once-per-revolution reference, so its time-synchronous average is
@@ -125,7 +125,7 @@ def angle_windows(batch, revs, *, hop=None, samples_per_rev=256, speed_source="a
     Examples
     --------
     >>> import numpy as np, pandas as pd
-    >>> from pipeline.io import SignalBatch
+    >>> from gearpipe.io import SignalBatch
     >>> meta = pd.DataFrame([dict(signal_id="r0", recording_id="r0", fault_type="healthy", severity=0,
     ...     severity_value=0.0, speed_hz=25.0, load=10.0, mesh_hz=500.0, condition="c")])
     >>> x = np.sin(2 * np.pi * 20 * np.arange(4096) / 409.6)[None].astype(np.float32)

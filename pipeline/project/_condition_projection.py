@@ -92,7 +92,7 @@ def nuisance_subspace(X, y, condition, *, n_components="auto", variance_threshol
     ----------
     X : array_like of shape (n_samples, n_features)
         Training features, finite (typically scaled to [0, 1] by
-        :class:`pipeline.features.UnitRangeScaler`).
+        :class:`gearpipe.features.UnitRangeScaler`).
     y : array_like of shape (n_samples,) or None
         Class (fault severity) labels. ``None`` treats all samples as one
         class: then the deviations are those of the condition means from
@@ -236,7 +236,7 @@ class ConditionProjection(OneToOneFeatureMixin, TransformerMixin, BaseEstimator)
 
     with ``U = nuisance_components_.T``. Adding ``mean_`` back keeps the
     projected features near their original range (e.g. [0, 1] after
-    :class:`~pipeline.features.UnitRangeScaler`): along the nuisance
+    :class:`~gearpipe.features.UnitRangeScaler`): along the nuisance
     directions every sample is set to the training mean, the other
     directions are unchanged. This is the "projection matrix that removes
     the working condition" of the seed paper (section 3.2).
@@ -322,7 +322,7 @@ class ConditionProjection(OneToOneFeatureMixin, TransformerMixin, BaseEstimator)
     81 % to 58 %: there a linear projection cannot separate the two.
 
     If the condition columns were appended to the features
-    (:class:`~pipeline.features.ConditionAppender`, seed section 3.1), they
+    (:class:`~gearpipe.features.ConditionAppender`, seed section 3.1), they
     are pure nuisance and the projection flattens them: the two uses of the
     condition are alternatives, or keep those columns out of the projection
     with a :class:`~sklearn.compose.ColumnTransformer`.
@@ -573,7 +573,7 @@ def projection_diagnostics(X, y, condition, *, projection=None, groups=None, cv=
     """How well condition and class can be predicted from the features, before and after projection.
 
     For every fold of a cross-validation, on the training part: fit
-    ``preprocessor`` (optional, e.g. :class:`~pipeline.features.UnitRangeScaler`),
+    ``preprocessor`` (optional, e.g. :class:`~gearpipe.features.UnitRangeScaler`),
     then a clone of ``projection`` (with the fold's classes and conditions);
     train each probe classifier to predict the condition and, separately,
     the class, on the features before and after projection; score it on the
@@ -635,7 +635,7 @@ def projection_diagnostics(X, y, condition, *, projection=None, groups=None, cv=
     -----
     The test folds of a cross-validation often fall slightly outside the
     range the preprocessor was fitted on; the resulting
-    :class:`~pipeline.features.OutOfRangeWarning` is silenced here. The
+    :class:`~gearpipe.features.OutOfRangeWarning` is silenced here. The
     projection is linear, so the linear probe is the one that must fall to
     chance on the condition; the nonlinear probe shows what is left in
     nonlinear structure.

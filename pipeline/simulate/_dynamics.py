@@ -26,7 +26,7 @@ deviation plus feed-forward of the load and inertia torques.
 Mesh damping: a ratio (c = 2 xi sqrt(k m_e) with the mean stiffness,
 seed 001 section 2.1.3), proportional to the stiffness (c = mu k(theta)), or
 the lubricant film's squeeze damping summed over the pairs in contact
-(:func:`~pipeline.simulate._tribology.squeeze_film_damping`).  With
+(:func:`~gearpipe.simulate._tribology.squeeze_film_damping`).  With
 ``backlash`` set, each tooth pair carries load only in contact: no force
 while 0 > delta_i > -backlash (tooth separation), back-flank contact beyond.
 

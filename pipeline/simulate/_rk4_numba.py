@@ -1,7 +1,7 @@
 """Compiled RK4 steps of the batched gear-vibration integrator (numba).
 
 The same arithmetic as the numpy loop in
-:func:`pipeline.simulate.simulate_gear_vibration` (``_mesh_force``,
+:func:`gearpipe.simulate.simulate_gear_vibration` (``_mesh_force``,
 ``_acceleration`` and the classical RK4 update), one case at a time: the
 numpy loop pays Python and dispatch overhead on every step whatever the
 batch size, this kernel pays per case and step only, so splitting a batch

@@ -3,7 +3,7 @@
 The configuration ``gfd_twin.json`` is an ordinary simulator configuration
 (the keys of ``default_simulation.json``); :func:`simulate_gfd_twin` runs it
 for the GFD load levels and rewrites the metadata to the conventions of
-:func:`pipeline.io.read_gfd`, so that a simulated and a recorded table can be
+:func:`gearpipe.io.read_gfd`, so that a simulated and a recorded table can be
 compared row for row.  See ``data/cards/gfd.md`` for the recording.
 """
 from __future__ import annotations
@@ -115,7 +115,7 @@ def simulate_gfd_twin(*, loads=GFD_TWIN_LOADS, repetitions=3, n_samples=4300, se
     The configuration is ``gfd_twin.json`` (an ordinary generator
     configuration); per load it fixes the output torque and the input speed,
     and the whole set is integrated as one batch by the generator's
-    integrator.  The metadata follow :func:`pipeline.io.read_gfd`.
+    integrator.  The metadata follow :func:`gearpipe.io.read_gfd`.
 
     Parameters
     ----------

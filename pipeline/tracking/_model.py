@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
 import tempfile
 from importlib import metadata
 from pathlib import Path
@@ -52,7 +53,7 @@ class SeverityModel(_base()):
         Predicts the label from a feature table.
     feature_config : dict
         The training table's feature settings (``attrs['features']``), which
-        :func:`pipeline.features.features_from_settings` repeats on raw signals.
+        :func:`gearpipe.features.features_from_settings` repeats on raw signals.
     required_columns : list of str
         Columns the estimator reads from a feature table.
     label : str, default='severity'
@@ -126,7 +127,7 @@ def _settings(config):
 
 
 def signal_batch(frame):
-    """A :class:`~pipeline.io.SignalBatch` of the raw signals in ``frame`` (column ``signal``, one per row)."""
+    """A :class:`~gearpipe.io.SignalBatch` of the raw signals in ``frame`` (column ``signal``, one per row)."""
     from ..io import SignalBatch
 
     signals = [np.asarray(s, dtype=np.float64) for s in frame["signal"]]
@@ -316,12 +317,16 @@ def log_severity_model(estimator, feature_config: dict[str, Any], required_colum
             path = os.path.join(tmp, f"{_RAW_EXAMPLE}.json")
             raw.assign(signal=raw["signal"].map(np.ndarray.tolist)).to_json(path, orient="split", index=False)
             artifacts[_RAW_EXAMPLE] = path
+        # the source folder is pipeline/, the import name gearpipe: log the code under that name
+        code = os.path.join(tmp, "gearpipe")
+        shutil.copytree(Path(__file__).resolve().parents[1], code,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
         logger.addFilter(quiet)
         try:
             info = mlflow.pyfunc.log_model(
                 name=name, python_model=model, pip_requirements=model_requirements(),
                 signature=model_signature(required_columns, pred), input_example=example,
-                artifacts=artifacts or None, code_paths=[str(Path(__file__).resolve().parents[1])],
+                artifacts=artifacts or None, code_paths=[code],
                 metadata={"gearpipe": {"label": label, "features": settings,
                                        "required_columns": list(required_columns)}})
         finally:

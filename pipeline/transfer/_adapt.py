@@ -226,7 +226,7 @@ def few_shot_split(target_table, k, *, random_state=None, label="severity", grou
     See Also
     --------
     adapt : use the adaptation samples.
-    pipeline.io.check_recording_split : the leak check run on the result.
+    gearpipe.io.check_recording_split : the leak check run on the result.
 
     Examples
     --------
@@ -487,7 +487,7 @@ def fit_pipeline(pipe, table, *, label="severity"):
     Parameters
     ----------
     pipe : estimator
-        E.g. from :func:`pipeline.models.make_severity_pipeline`; fitted in place.
+        E.g. from :func:`gearpipe.models.make_severity_pipeline`; fitted in place.
     table : pandas.DataFrame
         Training feature table with the ``label`` column.
     label : str, default='severity'
@@ -497,7 +497,7 @@ def fit_pipeline(pipe, table, *, label="severity"):
     pipe : estimator
         The fitted estimator; for a Pipeline whose classifier takes
         ``groups``, the recording ids are passed for early stopping by
-        recording (:func:`pipeline.models.severity_fit_params`).
+        recording (:func:`gearpipe.models.severity_fit_params`).
     """
     from ..models import severity_fit_params
 
@@ -564,7 +564,7 @@ def adapt(pipeline, source_table, adapt_table, method="source_only", *, label="s
     ----------
     pipeline : sklearn.pipeline.Pipeline
         Fitted on ``source_table``: feature step(s) then a classifier, e.g.
-        :func:`pipeline.models.make_severity_pipeline` after
+        :func:`gearpipe.models.make_severity_pipeline` after
         :func:`fit_pipeline`. Not changed.
     source_table : pandas.DataFrame
         The source feature table it was fitted on (used by 'pooled',
@@ -584,12 +584,12 @@ def adapt(pipeline, source_table, adapt_table, method="source_only", *, label="s
         - 'pooled': the same pipeline refitted on source plus adaptation
           rows (scalers and projection then see the target condition).
         - 'fine_tune_all', 'fine_tune_head': the MLP trained further on the
-          adaptation samples (:meth:`~pipeline.models.MLPClassifierTorch.fine_tune`
+          adaptation samples (:meth:`~gearpipe.models.MLPClassifierTorch.fine_tune`
           with ``mode='all'`` or ``'head'``); options ``epochs`` (50),
           ``lr``, ``batch_size``, ``random_state``.
         - 'elm_update': the ELM's output weights re-solved on the adaptation
           samples, pulled toward the source solution
-          (:func:`~pipeline.models.elm_output_update`); option ``lam`` (1.0).
+          (:func:`~gearpipe.models.elm_output_update`); option ``lam`` (1.0).
         - 'coral': the source features, after the pipeline's feature step,
           re-coloured to the covariance of the target features
           (:func:`coral_transform`), and the classifier refitted on them;

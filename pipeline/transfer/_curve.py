@@ -165,7 +165,7 @@ def transfer_curve(table, *, source=None, target=None, ks=(0, 1, 5, 10, 20), met
     """Target accuracy against the number k of labelled target samples per class, per method.
 
     For every target condition and seed: the source pipeline
-    (:func:`pipeline.models.make_severity_pipeline`) is fitted on the source
+    (:func:`gearpipe.models.make_severity_pipeline`) is fitted on the source
     rows; the target rows are split once by :func:`few_shot_split` with an
     adaptation pool big enough for the largest k (so the test recordings
     are the same for every k and method, and the adaptation sets are
@@ -209,7 +209,7 @@ def transfer_curve(table, *, source=None, target=None, ks=(0, 1, 5, 10, 20), met
         or 1 when all ks are 0 (so that 'coral' and 'mmd' have target
         windows to learn from).
     pipeline_params : dict or None, default=None
-        More arguments of :func:`pipeline.models.make_severity_pipeline`
+        More arguments of :func:`gearpipe.models.make_severity_pipeline`
         (``projection``, ``conditions``, ``classifier_params``, ...).
     method_options : dict or None, default=None
         Method name to a dict of options of :func:`adapt`, e.g.
@@ -263,8 +263,8 @@ def transfer_curve(table, *, source=None, target=None, ks=(0, 1, 5, 10, 20), met
     --------
     Leave one condition out on the paper's demonstration signals:
 
-    >>> from pipeline.simulate import demo_signals
-    >>> from pipeline.features import extract_features
+    >>> from gearpipe.simulate import demo_signals
+    >>> from gearpipe.features import extract_features
     >>> table = extract_features(demo_signals(n_sets=12), method="wpt", progress=False)
     >>> curve = transfer_curve(table, ks=(0, 5), methods=("source_only", "elm_update"), seeds=(0,))
     >>> curve.shape, sorted(curve.target_condition.unique())

@@ -125,13 +125,13 @@ def combine_tables(tables, *, label="severity", feature_columns=None, prefix_ids
     ----------
     tables : dict of str to pandas.DataFrame
         Domain name to feature table (the output of
-        :func:`pipeline.features.extract_features`), e.g.
+        :func:`gearpipe.features.extract_features`), e.g.
         ``{'sim': sim_table, 'real': real_table}``.
     label : str, default='severity'
         The class column; it must be in every table.
     feature_columns : sequence of str or None, default=None
         Columns every table must hold; None means the 20
-        :data:`~pipeline.features.FEATURE_NAMES` and the condition columns
+        :data:`~gearpipe.features.FEATURE_NAMES` and the condition columns
         ``speed_hz`` and ``load``.
     prefix_ids : bool or None, default=None
         Write ``'<domain>:'`` before ``recording_id`` and ``signal_id``.
@@ -222,7 +222,7 @@ def combine_batches(batches, *, prefix_ids=None):
     ----------
     batches : dict of str to SignalBatch
         Domain name to batch; all must share signal length, sampling rate,
-        channels and units (see :func:`pipeline.io.concat_batches`).
+        channels and units (see :func:`gearpipe.io.concat_batches`).
     prefix_ids : bool or None, default=None
         As in :func:`combine_tables`: prefix ``recording_id`` and
         ``signal_id`` with ``'<domain>:'`` when they collide (None, with a
@@ -238,7 +238,7 @@ def combine_batches(batches, *, prefix_ids=None):
     ------
     ParameterError
         If the batches differ in shape, fs, channels or units (from
-        :func:`pipeline.io.concat_batches`), or ids collide with
+        :func:`gearpipe.io.concat_batches`), or ids collide with
         ``prefix_ids=False``.
 
     Warns

@@ -3,7 +3,7 @@ import mlflow
 import pandas as pd
 import pytest
 
-from pipeline.cli._main import main
+from gearpipe.cli._main import main
 
 
 @pytest.fixture(scope="module")

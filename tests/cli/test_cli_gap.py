@@ -2,10 +2,10 @@
 import mlflow
 import pytest
 
-from pipeline.cli._main import main
-from pipeline.gap import AdditiveNoise
-from pipeline.io import write_dataset
-from pipeline.simulate import default_config, generate_batch
+from gearpipe.cli._main import main
+from gearpipe.gap import AdditiveNoise
+from gearpipe.io import write_dataset
+from gearpipe.simulate import default_config, generate_batch
 
 
 @pytest.fixture(scope="module")

@@ -4,12 +4,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import DataFormatError
-from pipeline.cli._main import main
-from pipeline.features import FEATURE_NAMES, extract_features
-from pipeline.io import write_table
-from pipeline.simulate import demo_signals
-from pipeline.tracking import Tracker, predict_table
+from gearpipe._validation import DataFormatError
+from gearpipe.cli._main import main
+from gearpipe.features import FEATURE_NAMES, extract_features
+from gearpipe.io import write_table
+from gearpipe.simulate import demo_signals
+from gearpipe.tracking import Tracker, predict_table
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +111,7 @@ def test_predict_recording(work, trained, tmp_path, capsys):
 
 
 def test_failed_run_ends_failed(work, monkeypatch):
-    import pipeline.evaluate as evaluate
+    import gearpipe.evaluate as evaluate
 
     def boom(*a, **k):
         raise RuntimeError("deliberate failure")
@@ -144,7 +144,7 @@ def test_train_with_one_recording_per_class_says_cv_is_impossible(work, tmp_path
     table = work["table"].copy()
     table["recording_id"] = "rec-severity-" + table["severity"].astype(str)
     write_table(table, tmp_path / "one.parquet")
-    # the command gathers warnings into one summary on stderr (pipeline.cli._output)
+    # the command gathers warnings into one summary on stderr (gearpipe.cli._output)
     code = main(["train", str(tmp_path / "one.parquet"), "--model", "logreg", "--projection", "regression",
                  "--conditions", "--experiment", "one-recording-per-class", "--tracking-uri", work["uri"], "--no-progress"])
     assert code == 0

@@ -5,13 +5,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.cli._common import add_label, condition_values
-from pipeline.cli._main import main
-from pipeline.cli._output import command_output
-from pipeline.features import feature_settings
-from pipeline.io import read_table, write_dataset
-from pipeline.simulate import demo_signals
+from gearpipe._validation import ParameterError
+from gearpipe.cli._common import add_label, condition_values
+from gearpipe.cli._main import main
+from gearpipe.cli._output import command_output
+from gearpipe.features import feature_settings
+from gearpipe.io import read_table, write_dataset
+from gearpipe.simulate import demo_signals
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def test_features_cut_windows_and_record_them(dataset, tmp_path):
 
 
 def test_options_are_checked_before_any_feature_is_extracted(dataset, monkeypatch, capsys):
-    import pipeline.features as features
+    import gearpipe.features as features
 
     def never(*a, **k):
         raise AssertionError("features were extracted before the options were checked")

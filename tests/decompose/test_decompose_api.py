@@ -1,10 +1,10 @@
-"""Contract tests of pipeline.decompose.decompose and the per-method functions."""
+"""Contract tests of gearpipe.decompose.decompose and the per-method functions."""
 import numpy as np
 import pytest
 import pywt
 
-from pipeline._validation import ParameterError
-from pipeline.decompose import (
+from gearpipe._validation import ParameterError
+from gearpipe.decompose import (
     EMD_CONFIG,
     METHODS,
     ceemdan,
@@ -15,7 +15,7 @@ from pipeline.decompose import (
     min_length,
     wavelet_packet,
 )
-from pipeline.decompose._wpt import freq_order_paths
+from gearpipe.decompose._wpt import freq_order_paths
 
 FS = 1024.0
 N = 512

@@ -9,8 +9,8 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer
 from sklearn.utils.estimator_checks import check_estimator, parametrize_with_checks
 
-from pipeline._validation import ParameterError
-from pipeline.decompose import Decomposer, decompose
+from gearpipe._validation import ParameterError
+from gearpipe.decompose import Decomposer, decompose
 
 N_TIMES = 256
 

@@ -1,10 +1,10 @@
-"""Tests of the local mean decomposition (pipeline.decompose.lmd)."""
+"""Tests of the local mean decomposition (gearpipe.decompose.lmd)."""
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.decompose import decompose, lmd
-from pipeline.decompose._lmd import _extrema
+from gearpipe._validation import ParameterError
+from gearpipe.decompose import decompose, lmd
+from gearpipe.decompose._lmd import _extrema
 
 FS = 1024.0
 N = 1024

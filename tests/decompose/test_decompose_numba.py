@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.decompose import Decomposer, decompose, decomposition_config
-from pipeline.decompose._emd import _new_emd, trial_noise
-from pipeline.features import extract_features
-from pipeline.simulate import demo_signals
+from gearpipe._validation import ParameterError
+from gearpipe.decompose import Decomposer, decompose, decomposition_config
+from gearpipe.decompose._emd import _new_emd, trial_noise
+from gearpipe.features import extract_features
+from gearpipe.simulate import demo_signals
 
 
 def _rel_rms(a, b):
@@ -19,7 +19,7 @@ def _rel_rms(a, b):
 def test_signals():
     """The seed paper's demonstration signals, a simulated cracked gear pair, a gear-mesh AM-FM
     signal with impacts, noise and a signal with plateaus."""
-    from pipeline.simulate import Case, GearPair, make_fault, simulate_gear_vibration
+    from gearpipe.simulate import Case, GearPair, make_fault, simulate_gear_vibration
 
     pair = GearPair()
     sim = simulate_gear_vibration(pair, [Case(speed=30.0, load=20.0, fault=make_fault("crack", pair, 0.5))],
@@ -67,7 +67,7 @@ def test_eemd_equals_pyemd_on_the_same_noise(test_signals, monkeypatch):
     seed, trials = 11, 4
     fast = decompose(x, "eemd", n_components=4, trials=trials, random_state=seed)
     # PyEMD's EEMD fed the compiled back end's noise, trial by trial
-    from pipeline.decompose._common import library_seed
+    from gearpipe.decompose._common import library_seed
 
     z = iter(trial_noise(library_seed(seed), trials, x.size))
     s = x / np.std(x)
@@ -80,7 +80,7 @@ def test_eemd_equals_pyemd_on_the_same_noise(test_signals, monkeypatch):
 def test_ceemdan_equals_pyemd_on_the_same_noise(test_signals, monkeypatch):
     from PyEMD import CEEMDAN
 
-    from pipeline.decompose._common import library_seed
+    from gearpipe.decompose._common import library_seed
 
     x = test_signals[3, :256]
     seed, trials = 5, 3
@@ -124,7 +124,7 @@ def test_backend_option():
 def test_compiles_without_a_writable_cache(monkeypatch):
     import numba
 
-    from pipeline import _jit
+    from gearpipe import _jit
 
     real = numba.njit
 

@@ -1,11 +1,11 @@
-"""The public surface of pipeline.design: names, documented parameters, doctests."""
+"""The public surface of gearpipe.design: names, documented parameters, doctests."""
 import doctest
 import inspect
 
 import pytest
 
-import pipeline.design as design
-from pipeline.design import _transmission_error
+import gearpipe.design as design
+from gearpipe.design import _transmission_error
 
 
 def test_public_names():

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.design import BacklashOscillator, bifurcation, count_poincare_points, lyapunov_max
+from gearpipe._validation import ParameterError
+from gearpipe.design import BacklashOscillator, bifurcation, count_poincare_points, lyapunov_max
 
 # one value in each regime of the default model's diagram (seed Fig. 11: period 1, period 2, chaos,
 # the wide period-3 window)

@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.io import load_dataset, write_dataset
-from pipeline.simulate import default_config, generate_batch, load_config
+from gearpipe._validation import ParameterError
+from gearpipe.io import load_dataset, write_dataset
+from gearpipe.simulate import default_config, generate_batch, load_config
 
 ROOT = Path(__file__).resolve().parents[2]
 

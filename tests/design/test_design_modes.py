@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.design import (LumpedModel, correct_model, gear_train_model, modal_sensitivity, natural_frequencies,
+from gearpipe._validation import ParameterError
+from gearpipe.design import (LumpedModel, correct_model, gear_train_model, modal_sensitivity, natural_frequencies,
                              seed_pair)
-from pipeline.simulate import DriveTrain
+from gearpipe.simulate import DriveTrain
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_correction_errors(model):
 
 def test_particle_swarm_as_the_paper(model):
     """The paper's swarm (eq. 13 inertia) finds a bowl's minimum and a single corrected stiffness."""
-    from pipeline.design import particle_swarm
+    from gearpipe.design import particle_swarm
 
     res = particle_swarm(lambda x: float(np.sum((x - [0.3, -0.2]) ** 2)), np.array([-1.0, -1.0]), np.array([1.0, 1.0]),
                          n_particles=20, n_iterations=60)

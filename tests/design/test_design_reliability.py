@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from pipeline._validation import ParameterError
-from pipeline.design import LumpedModel, dynamic_reliability, gear_train_model, monte_carlo_reliability, seed_pair
+from gearpipe._validation import ParameterError
+from gearpipe.design import LumpedModel, dynamic_reliability, gear_train_model, monte_carlo_reliability, seed_pair
 
 
 def test_linear_gaussian_limit_state_matches_the_closed_form():

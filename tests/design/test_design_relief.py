@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.design import PairRelief, optimise_relief, seed_pair, te_fluctuation, te_step_ratio, transmission_error
-from pipeline.simulate import TipRelief, mesh_stiffness
+from gearpipe._validation import ParameterError
+from gearpipe.design import PairRelief, optimise_relief, seed_pair, te_fluctuation, te_step_ratio, transmission_error
+from gearpipe.simulate import TipRelief, mesh_stiffness
 
 DESIGN_LOAD = 7.62  # N m, seed Table 3
 
@@ -37,7 +37,7 @@ def test_relief_off_contact_carries_no_load(pair):
     """A pair relieved beyond the deflection does not touch: the other pair alone carries F."""
     big = PairRelief(TipRelief(50e-6, 3e-3, "linear", "pinion"), TipRelief(50e-6, 3e-3, "linear", "gear"))
     te, angle = transmission_error(pair, DESIGN_LOAD, relief=big, n_points=256)
-    from pipeline.simulate import tooth_pair_stiffness
+    from gearpipe.simulate import tooth_pair_stiffness
     step = 2 * np.pi / pair.z1
     k_new, k_old = tooth_pair_stiffness(pair, angle), tooth_pair_stiffness(pair, angle + step)
     s_new = pair.start_of_contact + pair.base_radius1 * angle
@@ -87,7 +87,7 @@ def test_bad_input_is_named(pair):
 
 def test_relief_lowers_the_vibration_acceleration(pair, optimum):
     """Seed Table 7: the modified pair vibrates less (1-DOF RMS acceleration, the 'acceleration_rms' criterion)."""
-    from pipeline.design._relief import _criterion
+    from gearpipe.design._relief import _criterion
 
     crit = _criterion("acceleration_rms", pair, np.array([DESIGN_LOAD]), speed=40.0, n_points=64)
     assert crit(optimum.relief)[0] < 0.5 * crit(None)[0]

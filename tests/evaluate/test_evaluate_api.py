@@ -1,11 +1,11 @@
-"""The public surface of pipeline.evaluate: names, docstrings with Parameters, doctests."""
+"""The public surface of gearpipe.evaluate: names, docstrings with Parameters, doctests."""
 import doctest
 import inspect
 
 import pytest
 
-import pipeline.evaluate as evaluate
-from pipeline.evaluate import _metrics
+import gearpipe.evaluate as evaluate
+from gearpipe.evaluate import _metrics
 
 
 def test_public_names():

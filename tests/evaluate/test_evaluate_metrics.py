@@ -10,8 +10,8 @@ import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from sklearn.metrics import accuracy_score, confusion_matrix, f1_score  # noqa: E402
 
-from pipeline._validation import ParameterError  # noqa: E402
-from pipeline.evaluate import evaluate_predictions, plot_confusion_matrix  # noqa: E402
+from gearpipe._validation import ParameterError  # noqa: E402
+from gearpipe.evaluate import evaluate_predictions, plot_confusion_matrix  # noqa: E402
 
 
 @pytest.fixture

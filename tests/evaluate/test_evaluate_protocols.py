@@ -6,17 +6,17 @@ import pandas as pd
 import pytest
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-from pipeline._validation import ParameterError
-from pipeline.evaluate import (
+from gearpipe._validation import ParameterError
+from gearpipe.evaluate import (
     cross_validate_by_recording,
     leave_one_condition_out_eval,
     sim_to_real_eval,
     train_test_by_condition,
 )
-from pipeline.features import FEATURE_NAMES, OutOfRangeWarning
-from pipeline.models import make_severity_pipeline
+from gearpipe.features import FEATURE_NAMES, OutOfRangeWarning
+from gearpipe.models import make_severity_pipeline
 
-pytestmark = pytest.mark.filterwarnings("ignore::pipeline.features.OutOfRangeWarning")
+pytestmark = pytest.mark.filterwarnings("ignore::gearpipe.features.OutOfRangeWarning")
 
 D = len(FEATURE_NAMES)
 

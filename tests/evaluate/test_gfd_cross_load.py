@@ -33,7 +33,7 @@ pytestmark = [
                "(the data are not part of the repository)",
     ),
     # Test loads lie outside the training range by design; the scalers report it at every transform.
-    pytest.mark.filterwarnings("ignore::pipeline.features.OutOfRangeWarning"),
+    pytest.mark.filterwarnings("ignore::gearpipe.features.OutOfRangeWarning"),
 ]
 
 CHANNEL = "a1"
@@ -53,8 +53,8 @@ BEST = {"classifier": "elm", "projection": True, "conditions": True,
 @pytest.fixture(scope="module")
 def gfd():
     """Features and raw windows of the first 30 windows of every GFD a1 recording, and both splits."""
-    from pipeline.features import extract_features
-    from pipeline.io import check_recording_split, read_gfd, split_by_condition
+    from gearpipe.features import extract_features
+    from gearpipe.io import check_recording_split, read_gfd, split_by_condition
 
     t0 = time.perf_counter()
     batch = read_gfd(GFD, fs=None, channels=(CHANNEL,), window=WINDOW, hop=WINDOW)
@@ -83,7 +83,7 @@ def gfd():
 def _fit_accuracy(pipe, train, test):
     from sklearn.metrics import accuracy_score
 
-    from pipeline.models import severity_fit_params
+    from gearpipe.models import severity_fit_params
 
     pipe.fit(train, train["severity"].to_numpy(), **severity_fit_params(pipe, train))
     return accuracy_score(test["severity"].to_numpy(), pipe.predict(test))
@@ -96,7 +96,7 @@ def _baseline_accuracy(X, y, tr, te):
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    from pipeline.models import RawStatsTransformer
+    from gearpipe.models import RawStatsTransformer
 
     clf = make_pipeline(RawStatsTransformer(), StandardScaler(), LogisticRegression(max_iter=1000))
     return accuracy_score(y[te], clf.fit(X[tr], y[tr]).predict(X[te]))
@@ -105,7 +105,7 @@ def _baseline_accuracy(X, y, tr, te):
 @pytest.mark.slow
 def test_features_separate_broken_tooth_on_unseen_loads(gfd, record_property):
     """Issue 3: the 20 scaled features of a1 tell healthy from broken tooth on loads never trained on."""
-    from pipeline.models import make_severity_pipeline
+    from gearpipe.models import make_severity_pipeline
 
     tr, te = gfd["splits"]["train 0-40 -> test 50-90"]
     table = gfd["table"]
@@ -121,7 +121,7 @@ def test_features_separate_broken_tooth_on_unseen_loads(gfd, record_property):
 @pytest.mark.parametrize("direction", ["train 0-40 -> test 50-90", "train 50-90 -> test 0-40"])
 def test_pipeline_beats_raw_statistics_baseline_on_unseen_loads(gfd, direction, record_property):
     """Issue 4: the severity pipeline beats the plain raw-statistics baseline on unseen loads."""
-    from pipeline.models import make_severity_pipeline
+    from gearpipe.models import make_severity_pipeline
 
     tr, te = gfd["splits"][direction]
     table = gfd["table"]

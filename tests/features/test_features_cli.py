@@ -5,10 +5,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import DataFormatError, ParameterError
-from pipeline.cli import _features
-from pipeline.features import CONDITION_COLUMNS, FEATURE_NAMES, extract_features
-from pipeline.io import REQUIRED_META, SignalBatch, load_dataset, write_dataset
+from gearpipe._validation import DataFormatError, ParameterError
+from gearpipe.cli import _features
+from gearpipe.features import CONDITION_COLUMNS, FEATURE_NAMES, extract_features
+from gearpipe.io import REQUIRED_META, SignalBatch, load_dataset, write_dataset
 
 
 def _meta(n):
@@ -57,9 +57,9 @@ def run(*argv):
 
 
 def test_registered_in_main():
-    from pipeline.cli import _main
+    from gearpipe.cli import _main
 
-    assert "pipeline.cli._features" in _main._COMMANDS
+    assert "gearpipe.cli._features" in _main._COMMANDS
 
 
 def test_writes_parquet_with_features_and_metadata(dataset, tmp_path, capsys):
@@ -131,7 +131,7 @@ def test_failed_write_leaves_nothing(tmp_path, monkeypatch):
 
 
 def test_through_main(dataset, tmp_path, capsys):
-    from pipeline.cli._main import build_parser, main
+    from gearpipe.cli._main import build_parser, main
 
     try:
         build_parser()

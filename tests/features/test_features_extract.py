@@ -6,10 +6,10 @@ from sklearn.base import clone
 from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import Pipeline
 
-import pipeline.decompose
-from pipeline._validation import ParameterError
-from pipeline.decompose import decompose
-from pipeline.features import (
+import gearpipe.decompose
+from gearpipe._validation import ParameterError
+from gearpipe.decompose import decompose
+from gearpipe.features import (
     CONDITION_COLUMNS,
     FEATURE_NAMES,
     FeatureExtractionError,
@@ -18,8 +18,8 @@ from pipeline.features import (
     extract_features,
     feature_vector,
 )
-from pipeline.features import _extract
-from pipeline.io import REQUIRED_META, SignalBatch
+from gearpipe.features import _extract
+from gearpipe.io import REQUIRED_META, SignalBatch
 
 N_TIMES = 256
 EEMD = dict(method="eemd", decompose_options={"trials": 3}, progress=False)
@@ -198,11 +198,11 @@ def test_worker_errors_name_the_signal(signals, monkeypatch):
             raise ParameterError("cannot sift this one")
         return decompose(x, method, **kw)
 
-    monkeypatch.setattr(pipeline.decompose, "decompose", failing)
+    monkeypatch.setattr(gearpipe.decompose, "decompose", failing)
     with pytest.raises(ParameterError, match="^signal 3: cannot sift this one"):
         extract_features(signals[:5], progress=False)
 
-    monkeypatch.setattr(pipeline.decompose, "decompose", lambda x, method, **kw: np.zeros((3, x.shape[-1])))
+    monkeypatch.setattr(gearpipe.decompose, "decompose", lambda x, method, **kw: np.zeros((3, x.shape[-1])))
     with pytest.raises(FeatureExtractionError, match=r"signal 0: .*returned shape \(3, 256\), expected \(4, 256\)"):
         extract_features(signals[:2], progress=False)
 
@@ -214,7 +214,7 @@ def test_progress_bar(signals, capsys):
     assert capsys.readouterr().err == ""
 
 
-@pytest.mark.filterwarnings("ignore::pipeline.features.OutOfRangeWarning")
+@pytest.mark.filterwarnings("ignore::gearpipe.features.OutOfRangeWarning")
 def test_feature_extractor_in_pipeline():
     X, y = _signals(16, seed=1)
     pipe = Pipeline(

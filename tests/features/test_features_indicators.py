@@ -6,9 +6,9 @@ import warnings
 import numpy as np
 import pytest
 
-import pipeline.features._indicators
-from pipeline._validation import ParameterError
-from pipeline.features import (
+import gearpipe.features._indicators
+from gearpipe._validation import ParameterError
+from gearpipe.features import (
     INDICATOR_NAMES,
     FlooredAmplitudeWarning,
     envelope_band_names,
@@ -41,9 +41,9 @@ def rng():
     return np.random.default_rng(20261216)
 
 
-@pytest.mark.parametrize("name", [n for n in pipeline.features._indicators.__all__ if n[0].islower()])
+@pytest.mark.parametrize("name", [n for n in gearpipe.features._indicators.__all__ if n[0].islower()])
 def test_functions_document_their_parameters(name):
-    func = getattr(pipeline.features, name)
+    func = getattr(gearpipe.features, name)
     doc = inspect.getdoc(func)
     assert "Parameters" in doc and "Returns" in doc and "Examples" in doc and "%(" not in doc, name
     for p in inspect.signature(func).parameters:
@@ -51,7 +51,7 @@ def test_functions_document_their_parameters(name):
 
 
 def test_doctests():
-    res = doctest.testmod(pipeline.features._indicators, optionflags=doctest.NORMALIZE_WHITESPACE)
+    res = doctest.testmod(gearpipe.features._indicators, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert res.attempted > 0 and res.failed == 0
 
 
@@ -340,8 +340,8 @@ def cracked_pinion_tsa():
     fs = 7680 Hz is 256 samples per pinion revolution, so what the
     acquisition aliases lands on whole orders; 12 revolutions are averaged.
     """
-    from pipeline.order import order_track, time_synchronous_average
-    from pipeline.simulate import Case, GearPair, make_fault, simulate_gear_vibration
+    from gearpipe.order import order_track, time_synchronous_average
+    from gearpipe.simulate import Case, GearPair, make_fault, simulate_gear_vibration
 
     pair = GearPair()
     cases = [Case(speed=30.0, load=20.0, fault=make_fault("crack", pair, f) if f else None) for f in (0, 0.4, 0.7, 1.0)]

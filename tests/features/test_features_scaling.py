@@ -9,8 +9,8 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import Pipeline
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from pipeline._validation import ParameterError
-from pipeline.features import (
+from gearpipe._validation import ParameterError
+from gearpipe.features import (
     CONDITION_COLUMNS,
     FEATURE_NAMES,
     ConditionAppender,
@@ -141,7 +141,7 @@ def test_condition_appender_errors(table):
         ConditionAppender(condition_columns=("c1_rms",)).fit(table)
 
 
-@pytest.mark.filterwarnings("ignore::pipeline.features.OutOfRangeWarning")
+@pytest.mark.filterwarnings("ignore::gearpipe.features.OutOfRangeWarning")
 def test_composes_in_pipeline(table):
     pipe = Pipeline([("scale", ConditionAppender()), ("clf", LogisticRegression(max_iter=1000))])
     pipe.fit(table.iloc[:30], table["severity"].iloc[:30])

@@ -4,8 +4,8 @@ import inspect
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.features import component_energy, energy_entropy, envelope_entropy, spectral_entropy
+from gearpipe._validation import ParameterError
+from gearpipe.features import component_energy, energy_entropy, envelope_entropy, spectral_entropy
 
 N = 1024
 

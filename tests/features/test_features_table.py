@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.features import FEATURE_NAMES, INDICATOR_PREFIX, feature_columns, feature_table, features_from_settings
-from pipeline.simulate import default_config, generate_batch
+from gearpipe._validation import ParameterError
+from gearpipe.features import FEATURE_NAMES, INDICATOR_PREFIX, feature_columns, feature_table, features_from_settings
+from gearpipe.simulate import default_config, generate_batch
 
 
 @pytest.fixture(scope="module")
@@ -42,8 +42,8 @@ def test_indicators_need_revolutions(batch):
 
 
 def test_raw_statistics_of_the_same_windows(batch):
-    from pipeline.models import RAW_STAT_COLUMNS, raw_window_statistics
-    from pipeline.order import angle_windows
+    from gearpipe.models import RAW_STAT_COLUMNS, raw_window_statistics
+    from gearpipe.order import angle_windows
 
     table = feature_table(batch, features="sidebands", window_revs=2, samples_per_rev=256, raw_statistics=True,
                           progress=False)

@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 from scipy.special import gamma
 
-import pipeline.features._extract
-import pipeline.features._scaling
-import pipeline.features._spectral
-import pipeline.features._time_domain
-import pipeline.features._vector
-from pipeline._validation import ParameterError
-from pipeline.features import (
+import gearpipe.features._extract
+import gearpipe.features._scaling
+import gearpipe.features._spectral
+import gearpipe.features._time_domain
+import gearpipe.features._vector
+from gearpipe._validation import ParameterError
+from gearpipe.features import (
     TIME_DOMAIN_NAMES,
     clearance_factor,
     crest_factor,
@@ -186,11 +186,11 @@ def test_bad_shapes_and_types():
 @pytest.mark.parametrize(
     "module",
     [
-        pipeline.features._time_domain,
-        pipeline.features._spectral,
-        pipeline.features._vector,
-        pipeline.features._scaling,
-        pipeline.features._extract,
+        gearpipe.features._time_domain,
+        gearpipe.features._spectral,
+        gearpipe.features._vector,
+        gearpipe.features._scaling,
+        gearpipe.features._extract,
     ],
 )
 def test_doctests(module):

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.features import (
+from gearpipe._validation import ParameterError
+from gearpipe.features import (
     FEATURE_NAMES,
     N_FEATURES,
     component_energy,

@@ -1,7 +1,7 @@
 """Shared fixtures of the gap tests."""
 import pytest
 
-from pipeline.gap._benchmark import benchmark_batches
+from gearpipe.gap._benchmark import benchmark_batches
 
 #: The small benchmark grid: 12 signals a side (2 classes), about 6 input revolutions each.
 SMALL_GRID = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],

@@ -8,15 +8,15 @@ the verdict or the leave-one-out logic turns them wrong.
 import mlflow
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.gap._benchmark import (
+from gearpipe._validation import ParameterError
+from gearpipe.gap._benchmark import (
     TARGETS,
     format_benchmark,
     gap_benchmark,
     log_benchmark,
     summarise_benchmark,
 )
-from pipeline.tracking import Tracker
+from gearpipe.tracking import Tracker
 
 HIDDEN = ["AdditiveNoise", "ToothProfileErrors"]
 
@@ -74,7 +74,7 @@ def test_parallel_cases_give_the_serial_table(batches, cases):
 
 
 def test_null_control_answers_no_significant_gap():
-    from pipeline.gap._benchmark import control_benchmark, format_controls, summarise_controls
+    from gearpipe.gap._benchmark import control_benchmark, format_controls, summarise_controls
 
     grid = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "severities": [0.0, 0.5], "model": "1dof",
             "warmup": 0.005}  # the repetitions follow from the size

@@ -5,16 +5,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.gap import AdditiveNoise, MainsInterference, SensorBandLimit
-from pipeline.gap._calibrate import (
+from gearpipe._validation import ParameterError
+from gearpipe.gap import AdditiveNoise, MainsInterference, SensorBandLimit
+from gearpipe.gap._calibrate import (
     Calibration,
     calibrate_effect,
     diagnose_effects,
     gap_score,
     rank_effects,
 )
-from pipeline.simulate import default_config, generate_batch
+from gearpipe.simulate import default_config, generate_batch
 
 BUDGET = 40
 
@@ -105,7 +105,7 @@ def test_deterministic(sim, real):
 
 
 def test_calibrated_params_within_bounds(diagnosis, loo):
-    from pipeline import gap
+    from gearpipe import gap
 
     for table in (diagnosis["ranking"], loo["ranking"]):
         for name, params in zip(table["effect"], table["params"]):
@@ -148,8 +148,8 @@ def test_emulator_finds_the_narrow_basin_of_a_shaft_modulation(small_batches):
     Latin-hypercube point left 68-76 % of the gap with the same 80 evaluations."""
     import functools
 
-    from pipeline.gap import ShaftModulation
-    from pipeline.gap._features import gap_features, input_samples_per_rev, max_revs
+    from gearpipe.gap import ShaftModulation
+    from gearpipe.gap._features import gap_features, input_samples_per_rev, max_revs
 
     sim, base = small_batches
     spr = input_samples_per_rev(sim)
@@ -164,7 +164,7 @@ def test_emulator_finds_the_narrow_basin_of_a_shaft_modulation(small_batches):
 
 def test_auc_agreement_rejects_a_mimic_the_classifier_still_sees():
     """The MMD may shrink while a classifier still separates the two: the domain AUC must agree."""
-    from pipeline.gap._calibrate import auc_agrees
+    from gearpipe.gap._calibrate import auc_agrees
 
     gen = np.random.default_rng(4)
     Xr = gen.normal(size=(40, 4))

@@ -6,9 +6,9 @@ import warnings
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.gap import GapDiagnosis, MainsInterference, diagnose_gap
-from pipeline.simulate import default_config, generate_batch
+from gearpipe._validation import ParameterError
+from gearpipe.gap import GapDiagnosis, MainsInterference, diagnose_gap
+from gearpipe.simulate import default_config, generate_batch
 
 CANDIDATES = ["MainsInterference", "AdditiveNoise", "SensorBandLimit"]
 MAINS_ORDER = 50.0 / 30.0  # 50 Hz on a 30 Hz shaft

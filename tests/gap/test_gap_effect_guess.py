@@ -13,15 +13,15 @@ import pandas as pd
 import pytest
 from sklearn.base import clone
 
-from pipeline._validation import ParameterError
-from pipeline.gap import (
+from gearpipe._validation import ParameterError
+from gearpipe.gap import (
     AdditiveNoise,
     Effect,
     ToothProfileErrors,
     gap_features,
     gap_score,
 )
-from pipeline.io import REQUIRED_META, SignalBatch
+from gearpipe.io import REQUIRED_META, SignalBatch
 
 Z1 = 20  # the simulator's default input gear
 A_RMS, S_RMS = 0.1, 0.08
@@ -217,7 +217,7 @@ def test_clone_and_params_round_trip_with_patterns(guessed):
 
 
 def test_resonance_guesses_find_a_strong_resonance(batches):
-    from pipeline.gap import BearingTone, TransmissionPath
+    from gearpipe.gap import BearingTone, TransmissionPath
 
     sim, real_base = batches
     real = TransmissionPath(frequency=2400.0, damping=0.05, gain=10.0).apply(real_base)
@@ -231,7 +231,7 @@ def test_resonance_guesses_find_a_strong_resonance(batches):
 def test_runout_is_left_to_shaft_modulation(batches):
     """Eccentricity modulates the mesh at shaft orders 1 and 2 only: the measured tooth pattern drops
     them (they stand out of a random pattern), so tooth errors do not pass for a shaft modulation."""
-    from pipeline.gap import ShaftModulation
+    from gearpipe.gap import ShaftModulation
 
     sim, real_base = batches
     real = ShaftModulation(am1=0.2, am2=0.07, pm1=0.2, phase=1.0).apply(real_base, random_state=3)

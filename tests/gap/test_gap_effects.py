@@ -6,8 +6,8 @@ from scipy import signal
 from scipy.special import j0, j1
 from sklearn.base import clone
 
-from pipeline._validation import ParameterError
-from pipeline.gap import (
+from gearpipe._validation import ParameterError
+from gearpipe.gap import (
     EFFECTS,
     AdditiveNoise,
     BearingTone,
@@ -19,8 +19,8 @@ from pipeline.gap import (
     TransmissionPath,
     register_effect,
 )
-from pipeline.gap._effects import BacklashRattle, ToothProfileErrors
-from pipeline.io import REQUIRED_META, SignalBatch
+from gearpipe.gap._effects import BacklashRattle, ToothProfileErrors
+from gearpipe.io import REQUIRED_META, SignalBatch
 
 FS = 20480.0
 N = 20480  # 1 s: 1 Hz bins, 30 whole shaft revolutions at 30 Hz
@@ -375,7 +375,7 @@ def test_effects_compose(mesh_batch):
 
 @pytest.fixture(scope="module")
 def simulated():
-    from pipeline.simulate import default_config, generate_batch
+    from gearpipe.simulate import default_config, generate_batch
 
     config = default_config()
     config.update(n_samples=1024, speeds=[30.0], loads=[30.0], repetitions=2, model="1dof")
@@ -383,7 +383,7 @@ def simulated():
 
 
 def test_chain_on_simulated_batch_feeds_features(simulated):
-    from pipeline.features import extract_features
+    from gearpipe.features import extract_features
 
     before = simulated.signals.copy()
     out = simulated
@@ -401,13 +401,13 @@ def test_docstring_examples():
     import doctest
     import importlib
 
-    mod = importlib.import_module("pipeline.gap._effects")
+    mod = importlib.import_module("gearpipe.gap._effects")
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
     assert result.failed == 0 and result.attempted > 0
 
 
 def test_effect_record_survives_dataset_round_trip(noise_batch, tmp_path):
-    from pipeline.io import load_dataset, write_dataset
+    from gearpipe.io import load_dataset, write_dataset
 
     effect = TransmissionPath(frequency=np.array([1000.0, 2000.0], np.float32), gain=np.float32(2.0))
     out = effect.apply(noise_batch)
@@ -557,7 +557,7 @@ FS_BENCH = (20480.0, 12900.0)
 
 @pytest.fixture(scope="module")
 def sim_batches():
-    from pipeline.simulate import default_config, generate_batch
+    from gearpipe.simulate import default_config, generate_batch
 
     batches = {}
     for fs in FS_BENCH:

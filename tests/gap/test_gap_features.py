@@ -3,9 +3,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.gap import gap_bands, gap_features, order_spectra
-from pipeline.io import SignalBatch
+from gearpipe._validation import ParameterError
+from gearpipe.gap import gap_bands, gap_features, order_spectra
+from gearpipe.io import SignalBatch
 
 FS, SPEED, Z1 = 12800.0, 25.0, 20  # 512 samples per revolution
 

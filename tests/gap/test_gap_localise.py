@@ -5,9 +5,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.gap._localise import localise_gap, residual_parts
-from pipeline.gap._measures import band_log_power_gap, domain_classifier_auc, mesh_bands
+from gearpipe._validation import ParameterError
+from gearpipe.gap._localise import localise_gap, residual_parts
+from gearpipe.gap._measures import band_log_power_gap, domain_classifier_auc, mesh_bands
 
 COLS = ["a", "b", "c", "d", "e"]
 
@@ -252,8 +252,8 @@ def test_residual_parts_threshold_new_gaps_and_errors():
 
 def test_band_localisation_has_a_noise_floor_and_names_the_line():
     """Spectra that scatter alike give no band beyond the floor; an excess line is found and named in orders."""
-    from pipeline.gap._features import gap_bands
-    from pipeline.gap._localise import localise_bands
+    from gearpipe.gap._features import gap_bands
+    from gearpipe.gap._localise import localise_bands
 
     rng = np.random.default_rng(3)
     orders = np.arange(0, 102.4, 0.2)

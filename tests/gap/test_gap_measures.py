@@ -5,8 +5,8 @@ import importlib
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.gap import (
+from gearpipe._validation import ParameterError
+from gearpipe.gap import (
     band_log_power_gap,
     bootstrap_ci,
     domain_classifier_auc,
@@ -14,7 +14,7 @@ from pipeline.gap import (
     mesh_bands,
     mmd_test,
 )
-from pipeline.order import order_spectrum
+from gearpipe.order import order_spectrum
 
 
 @pytest.fixture(scope="module")
@@ -205,7 +205,7 @@ def test_bootstrap_of_a_gap_measure(shifted):
 
 
 def test_docstring_examples():
-    mod = importlib.import_module("pipeline.gap._measures")
+    mod = importlib.import_module("gearpipe.gap._measures")
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
     assert result.failed == 0 and result.attempted > 0
 
@@ -214,7 +214,7 @@ def test_docstring_examples():
 def test_bootstrap_interval_holds_its_estimate_on_a_null_case(measure):
     # copies of one resampled row must not sit in both folds of the AUC (nor count as neighbours in the MMD):
     # otherwise the replicates see a gap that the data do not have, and the interval lies above the estimate
-    from pipeline.gap._diagnose import _measure_with_ci
+    from gearpipe.gap._diagnose import _measure_with_ci
 
     gen = np.random.default_rng(11)
     for seed in range(2):

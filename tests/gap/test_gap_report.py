@@ -12,9 +12,9 @@ import pytest
 from matplotlib.figure import Figure
 from threadpoolctl import threadpool_limits
 
-from pipeline._validation import ParameterError
-from pipeline.gap import AdditiveNoise, _report, diagnose_gap
-from pipeline.gap._report import (
+from gearpipe._validation import ParameterError
+from gearpipe.gap import AdditiveNoise, _report, diagnose_gap
+from gearpipe.gap._report import (
     log_report,
     plot_conditions,
     plot_feature_distributions,
@@ -24,8 +24,8 @@ from pipeline.gap._report import (
     report_metrics,
     write_report,
 )
-from pipeline.simulate import default_config, generate_batch
-from pipeline.tracking import Tracker
+from gearpipe.simulate import default_config, generate_batch
+from gearpipe.tracking import Tracker
 
 FIGURES = {"feature_distributions.png", "order_spectra.png", "shrinkage.png", "conditions.png", "classes.png"}
 TABLES = {"measures.csv", "ranking.csv", "combination.csv", "features.csv", "bands.csv", "conditions.csv",

@@ -2,15 +2,15 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.gap import (
+from gearpipe._validation import ParameterError
+from gearpipe.gap import (
     BearingTone,
     MainsInterference,
     SensorBandLimit,
     TransmissionPath,
     param_space,
 )
-from pipeline.gap._space import LOG_FLOOR, NYQUIST_SHARE, to_params
+from gearpipe.gap._space import LOG_FLOOR, NYQUIST_SHARE, to_params
 
 
 def _coord(space, label):

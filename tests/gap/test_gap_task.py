@@ -10,9 +10,9 @@ from sklearn.compose import ColumnTransformer
 from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import Pipeline
 
-from pipeline._validation import DataFormatError, ParameterError
-from pipeline.gap._task import Compatibility, check_compatible, task_gap
-from pipeline.io import check_recording_split
+from gearpipe._validation import DataFormatError, ParameterError
+from gearpipe.gap._task import Compatibility, check_compatible, task_gap
+from gearpipe.io import check_recording_split
 
 
 @pytest.fixture(scope="module")
@@ -164,5 +164,5 @@ def test_missing_column_and_empty(sim):
 
 
 def test_doctests():
-    mod = importlib.import_module("pipeline.gap._task")
+    mod = importlib.import_module("gearpipe.gap._task")
     assert doctest.testmod(mod).failed == 0

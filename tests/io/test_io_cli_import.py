@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import GearpipeError
-from pipeline.cli import _import
-from pipeline.io import load_dataset
+from gearpipe._validation import GearpipeError
+from gearpipe.cli import _import
+from gearpipe.io import load_dataset
 
 
 def run_cli(argv):
@@ -74,15 +74,15 @@ def test_cli_help_mentions_both_modes():
 
 
 def test_registered_in_main():
-    from pipeline.cli import _main
+    from gearpipe.cli import _main
 
-    assert "pipeline.cli._import" in _main._COMMANDS
+    assert "gearpipe.cli._import" in _main._COMMANDS
 
 
 def test_main_prints_clean_error(manifest, tmp_path, monkeypatch, capsys):
-    from pipeline.cli import _main
+    from gearpipe.cli import _main
 
-    monkeypatch.setattr(_main, "_COMMANDS", ("pipeline.cli._import",))
+    monkeypatch.setattr(_main, "_COMMANDS", ("gearpipe.cli._import",))
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps([{"path": "missing.csv", "speed": 30, "fault_type": "healthy", "severity": 0}]))
     assert _main.main(["import", str(bad), "--out", str(tmp_path / "y")]) == 1  # a data error (usage errors exit 2)

@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import DataFormatError
-from pipeline.io import REQUIRED_META, SignalBatch, load_dataset, write_dataset
+from gearpipe._validation import DataFormatError
+from gearpipe.io import REQUIRED_META, SignalBatch, load_dataset, write_dataset
 
 
 def _meta(n):

@@ -12,8 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import DataFormatError, ParameterError
-from pipeline.io import estimate_samples_per_rev, import_gfd, load_dataset, read_gfd
+from gearpipe._validation import DataFormatError, ParameterError
+from gearpipe.io import estimate_samples_per_rev, import_gfd, load_dataset, read_gfd
 
 DATA = Path(os.environ.get("GEARPIPE_DATA", Path(__file__).resolve().parents[2].parent / "shared" / "data"))
 GFD = DATA / "gfd"
@@ -133,7 +133,7 @@ def test_real_gfd_import_and_cli(tmp_path):
     import contextlib
     import io
 
-    from pipeline.cli import _import
+    from gearpipe.cli import _import
 
     parser = argparse.ArgumentParser(prog="gearpipe")
     _import.add_parser(parser.add_subparsers(dest="command"))

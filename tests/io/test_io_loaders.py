@@ -1,4 +1,4 @@
-"""Round-trips and error messages of pipeline.io.read_signal, one file format at a time."""
+"""Round-trips and error messages of gearpipe.io.read_signal, one file format at a time."""
 import gzip
 
 import h5py
@@ -8,8 +8,8 @@ import pytest
 import scipy.io
 import scipy.io.wavfile
 
-from pipeline._validation import DataFormatError, ParameterError
-from pipeline.io import SUPPORTED_FORMATS, read_signal
+from gearpipe._validation import DataFormatError, ParameterError
+from gearpipe.io import SUPPORTED_FORMATS, read_signal
 
 
 @pytest.fixture

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.io import SignalBatch, write_dataset, write_table
+from gearpipe.io import SignalBatch, write_dataset, write_table
 
 
 @pytest.fixture

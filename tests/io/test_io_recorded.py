@@ -6,8 +6,8 @@ import pandas as pd
 import pytest
 import scipy.io.wavfile
 
-from pipeline._validation import DataFormatError, ParameterError
-from pipeline.io import import_recorded, load_dataset, read_manifest, read_recorded
+from gearpipe._validation import DataFormatError, ParameterError
+from gearpipe.io import import_recorded, load_dataset, read_manifest, read_recorded
 
 FS = 2000.0
 

@@ -3,8 +3,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.io import (
+from gearpipe._validation import ParameterError
+from gearpipe.io import (
     REQUIRED_META,
     SignalBatch,
     check_recording_split,

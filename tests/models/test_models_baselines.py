@@ -12,10 +12,10 @@ from sklearn.pipeline import make_pipeline
 from sklearn.svm import SVC
 from sklearn.utils.validation import check_is_fitted
 
-import pipeline.models as models
-from pipeline._validation import ParameterError
-from pipeline.features import UnitRangeScaler
-from pipeline.models import CLASSIFIERS, ExtremeLearningMachine, MLPClassifierTorch, _baselines, _elm, _mlp, make_classifier
+import gearpipe.models as models
+from gearpipe._validation import ParameterError
+from gearpipe.features import UnitRangeScaler
+from gearpipe.models import CLASSIFIERS, ExtremeLearningMachine, MLPClassifierTorch, _baselines, _elm, _mlp, make_classifier
 
 FAST = {"mlp": dict(max_epochs=5, hidden=(8,)), "rf": dict(n_estimators=10)}
 

@@ -13,11 +13,11 @@ import pytest
 import torch
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
-from pipeline._sklearn import InvalidParameterError
+from gearpipe._sklearn import InvalidParameterError
 
-from pipeline._validation import ParameterError
-from pipeline.models import EarlyStoppingWarning
-from pipeline.models._cnn import WDCNNClassifier, _build_network, wdcnn_min_length
+from gearpipe._validation import ParameterError
+from gearpipe.models import EarlyStoppingWarning
+from gearpipe.models._cnn import WDCNNClassifier, _build_network, wdcnn_min_length
 
 N_TIMES = 1024
 

@@ -7,8 +7,8 @@ import scipy.linalg
 from sklearn.linear_model import LogisticRegression
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from pipeline._validation import ParameterError
-from pipeline.models import ACTIVATIONS, ExtremeLearningMachine, elm_output_update
+from gearpipe._validation import ParameterError
+from gearpipe.models import ACTIVATIONS, ExtremeLearningMachine, elm_output_update
 
 
 @pytest.fixture(scope="module")

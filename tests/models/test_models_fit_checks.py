@@ -5,7 +5,7 @@ import warnings
 import numpy as np
 import pytest
 
-from pipeline.models import (
+from gearpipe.models import (
     EarlyStoppingWarning,
     ExtremeLearningMachine,
     MLPClassifierTorch,
@@ -92,7 +92,7 @@ def test_split_is_reproducible_and_warns_only_when_needed():
     assert val is None and train.tolist() == [0, 1]
 
 
-@pytest.mark.filterwarnings("ignore::pipeline.models.NearChanceWarning")  # 2 epochs learn little
+@pytest.mark.filterwarnings("ignore::gearpipe.models.NearChanceWarning")  # 2 epochs learn little
 def test_wdcnn_early_stopping_split_is_stratified_with_one_recording_per_class():
     """The CNN shares the split: with one recording per class it still early-stops, on every class."""
     rng = np.random.default_rng(1)
@@ -143,7 +143,7 @@ def test_chance_level_and_threshold():
 
 def test_split_with_fewer_windows_per_class_than_folds():
     # two one-window recordings per class: five folds cannot be stratified; the split takes what it can
-    from pipeline.models import early_stopping_split
+    from gearpipe.models import early_stopping_split
 
     y = np.repeat([0, 1, 2, 3], 2)
     groups = np.array([f"r{i}" for i in range(8)])

@@ -7,9 +7,9 @@ import torch
 from sklearn.linear_model import LogisticRegression
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from pipeline._validation import ParameterError
-from pipeline.models import MLPClassifierTorch
-from pipeline.models import EarlyStoppingWarning, early_stopping_split
+from gearpipe._validation import ParameterError
+from gearpipe.models import MLPClassifierTorch
+from gearpipe.models import EarlyStoppingWarning, early_stopping_split
 
 FAST = dict(hidden=(32, 32), lr=1e-2, max_epochs=60, patience=10)
 

@@ -5,10 +5,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.evaluate import reference_mask, score_task
-from pipeline.features import feature_table
-from pipeline.models import SeverityFeatures, make_severity_pipeline, severity_fit_params
-from pipeline.simulate import default_config, generate_batch
+from gearpipe.evaluate import reference_mask, score_task
+from gearpipe.features import feature_table
+from gearpipe.models import SeverityFeatures, make_severity_pipeline, severity_fit_params
+from gearpipe.simulate import default_config, generate_batch
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +68,8 @@ def test_one_training_condition_leaves_the_condition_columns_out():
 
 
 def test_model_predicts_raw_signals_with_its_own_windows(sim):
-    from pipeline.tracking import SeverityModel
-    from pipeline.transfer import fit_pipeline
+    from gearpipe.tracking import SeverityModel
+    from gearpipe.transfer import fit_pipeline
 
     batch, table = sim
     train = table[~table["condition"].str.startswith("speed40hz")]
@@ -86,7 +86,7 @@ def test_model_predicts_raw_signals_with_its_own_windows(sim):
 
 
 def test_the_pipeline_defaults_are_the_benchmark_winner():
-    from pipeline.models import DEFAULT_SEVERITY
+    from gearpipe.models import DEFAULT_SEVERITY
 
     pipe = make_severity_pipeline()
     assert type(pipe.named_steps["classifier"]).__name__ == {"rf": "RandomForestClassifier", "elm": "ExtremeLearningMachine",

@@ -1,7 +1,7 @@
 """The plain baseline's features: seven statistics of the raw window.
 
 Closed forms on a sine and on Gaussian noise, agreement with the
-``pipeline.features`` functions they reuse, the transformer's contracts, and
+``gearpipe.features`` functions they reuse, the transformer's contracts, and
 the baseline itself on the GFD recordings (skipped when the data are absent;
 found through GEARPIPE_DATA, by default ``../shared/data`` next to the
 repository).
@@ -18,9 +18,9 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from pipeline import features
-from pipeline._validation import ParameterError
-from pipeline.models._raw_stats import RAW_STAT_NAMES, RawStatsTransformer, raw_window_statistics
+from gearpipe import features
+from gearpipe._validation import ParameterError
+from gearpipe.models._raw_stats import RAW_STAT_NAMES, RawStatsTransformer, raw_window_statistics
 
 DATA = Path(os.environ.get("GEARPIPE_DATA", Path(__file__).resolve().parents[2].parent / "shared" / "data"))
 GFD = DATA / "gfd"
@@ -80,7 +80,7 @@ def test_gaussian_noise(rng):
 
 
 def test_equals_the_feature_functions(rng):
-    """The statistics are those of pipeline.features, not a second implementation."""
+    """The statistics are those of gearpipe.features, not a second implementation."""
     x = rng.standard_normal((3, 5, 300)) * 4 + 1
     s = raw_window_statistics(x)
     funcs = {
@@ -156,7 +156,7 @@ def test_transformer_errors(rng):
 
 @pytest.fixture(scope="module")
 def gfd_windows():
-    from pipeline.io import read_gfd
+    from gearpipe.io import read_gfd
 
     batch = read_gfd(GFD, fs=None, channels=("a1",), window=1024, hop=1024)
     return np.asarray(batch.signals), batch.meta
@@ -165,7 +165,7 @@ def gfd_windows():
 @needs_gfd
 def test_baseline_on_gfd_cross_load(gfd_windows, record_property):
     """Logistic regression on the 7 statistics, train loads 0-40 %, test 50-90 %, split by recording."""
-    from pipeline.io import split_by_condition
+    from gearpipe.io import split_by_condition
 
     X, meta = gfd_windows
     y = meta["severity"].to_numpy()

@@ -5,8 +5,8 @@ import importlib
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.order import (
+from gearpipe._validation import ParameterError
+from gearpipe.order import (
     envelope_order_spectrum,
     order_spectrum,
     order_track,
@@ -147,13 +147,13 @@ def test_tsa_errors_and_integer_float(rng):
 
 @pytest.mark.parametrize("module", ["_speed", "_resample", "_spectra"])
 def test_docstring_examples_run(module):
-    mod = importlib.import_module(f"pipeline.order.{module}")
+    mod = importlib.import_module(f"gearpipe.order.{module}")
     result = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
 
 
 def test_public_api_docstrings_have_sections():
-    import pipeline.order as po
+    import gearpipe.order as po
 
     for name in po.__all__:
         doc = getattr(po, name).__doc__

@@ -4,8 +4,8 @@ import warnings
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.order import angle_from_speed, angle_from_tach, estimate_speed, speed_from_tach
+from gearpipe._validation import ParameterError
+from gearpipe.order import angle_from_speed, angle_from_tach, estimate_speed, speed_from_tach
 
 FS = 20_000.0
 DURATION = 2.0

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.order import estimate_speed, order_spectrum, order_track
+from gearpipe._validation import ParameterError
+from gearpipe.order import estimate_speed, order_spectrum, order_track
 
 FS = 20_000.0
 DURATION = 2.0

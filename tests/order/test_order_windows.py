@@ -3,9 +3,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.io import SignalBatch
-from pipeline.order import angle_windows, order_spectrum, order_track
+from gearpipe._validation import ParameterError
+from gearpipe.io import SignalBatch
+from gearpipe.order import angle_windows, order_spectrum, order_track
 
 FS = 8192.0
 Z = 20

@@ -13,9 +13,9 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from pipeline.features import FEATURE_NAMES, UnitRangeScaler, extract_features
-from pipeline.project import ConditionProjection, projection_diagnostics
-from pipeline.simulate import demo_signals
+from gearpipe.features import FEATURE_NAMES, UnitRangeScaler, extract_features
+from gearpipe.project import ConditionProjection, projection_diagnostics
+from gearpipe.simulate import demo_signals
 
 
 def _probes():

@@ -10,12 +10,12 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import cross_val_score
 from sklearn.pipeline import Pipeline
 
-import pipeline.project._condition_projection as _cp
-from pipeline._validation import ParameterError
-from pipeline.features import UnitRangeScaler
-from pipeline.models import ExtremeLearningMachine
-from pipeline.project import ConditionProjection, nuisance_subspace, projection_diagnostics
-from pipeline.project._condition_projection import _splits
+import gearpipe.project._condition_projection as _cp
+from gearpipe._validation import ParameterError
+from gearpipe.features import UnitRangeScaler
+from gearpipe.models import ExtremeLearningMachine
+from gearpipe.project import ConditionProjection, nuisance_subspace, projection_diagnostics
+from gearpipe.project._condition_projection import _splits
 
 N_FEATURES = 6
 CLASS_DIR = np.array([1.0, 0, 0, 0, 0, 0])

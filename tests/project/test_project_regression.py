@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.project import ConditionRegression, HealthyReference
+from gearpipe._validation import ParameterError
+from gearpipe.project import ConditionRegression, HealthyReference
 
 
 def _features(rng, speeds, classes=(0, 1, 2), n=30):

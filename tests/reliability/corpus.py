@@ -59,7 +59,7 @@ def _meta(n=N_SIGNALS):
 
 def make_dataset(path):
     """A valid dataset: 8 signals x 512 samples, two classes, two speeds, with speed and tach."""
-    from pipeline.io import SignalBatch, write_dataset
+    from gearpipe.io import SignalBatch, write_dataset
 
     rng = np.random.default_rng(0)
     t = np.arange(N_SAMPLES) / 4096.0
@@ -464,7 +464,7 @@ def _existing_dataset(work):
 
 
 def _dataset_intact(work):
-    from pipeline.io import load_dataset
+    from gearpipe.io import load_dataset
 
     try:
         ds = load_dataset(work / "sim")
@@ -541,7 +541,7 @@ def run_case(case, work, *, timeout=120):
     """Run ``case`` in ``work``; return (outcome, exit status, the error line or what went wrong)."""
     import warnings
 
-    from pipeline.cli._main import main
+    from gearpipe.cli._main import main
 
     argv = case.build(work)
     err, out = io.StringIO(), io.StringIO()
@@ -594,7 +594,7 @@ def prepare_work(root, name):
 
 def train_model(root):
     """Train once on the synthetic table; return (store URI, model URI)."""
-    from pipeline.cli._main import main
+    from gearpipe.cli._main import main
 
     root = Path(root)
     uri = f"sqlite:///{root / 'mlflow.db'}"

@@ -10,14 +10,14 @@ import threading
 import numpy as np
 import pytest
 
-from pipeline.io import _atomic, load_dataset, write_dataset
-from pipeline.io._validate import validate_meta
+from gearpipe.io import _atomic, load_dataset, write_dataset
+from gearpipe.io._validate import validate_meta
 
 from .corpus import N_SIGNALS, make_dataset
 
 
 def _batch(n_signals, seed):
-    from pipeline.io import SignalBatch
+    from gearpipe.io import SignalBatch
 
     from .corpus import _meta
 

@@ -1,6 +1,6 @@
 """Every case of the bad-input corpus: the exit status, one line naming the culprit, the disk state.
 
-Data errors exit 1, usage errors 2 (see ``pipeline.cli._main``).  The model
+Data errors exit 1, usage errors 2 (see ``gearpipe.cli._main``).  The model
 for the ``predict`` cases is trained once per session.
 """
 import pytest

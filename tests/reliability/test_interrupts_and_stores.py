@@ -7,8 +7,8 @@ import time
 
 import pytest
 
-from pipeline.cli import _main
-from pipeline.io import read_table, write_table
+from gearpipe.cli import _main
+from gearpipe.io import read_table, write_table
 
 from .corpus import make_table
 
@@ -22,7 +22,7 @@ def test_ctrl_c_prints_one_line_and_exits_130(monkeypatch, capsys, tmp_path):
         timers[0].start()
         time.sleep(30)
 
-    monkeypatch.setattr("pipeline.simulate.generate_batch", slow_generate)
+    monkeypatch.setattr("gearpipe.simulate.generate_batch", slow_generate)
     try:
         code = _main.main(["simulate", "--out", str(tmp_path / "sim"), "--no-progress"])
     finally:
@@ -40,7 +40,7 @@ def _train_in_child(uri, i):
     if pid == 0:
         code = 1
         try:
-            from pipeline.tracking import Tracker
+            from gearpipe.tracking import Tracker
 
             tr = Tracker(uri, "concurrent")
             tr.client()
@@ -59,7 +59,7 @@ def test_two_trainers_on_a_fresh_sqlite_store_both_succeed(tmp_path):
     import mlflow
     import mlflow.store.tracking.sqlalchemy_store  # noqa: F401 - imported once, before the fork
 
-    import pipeline.tracking  # noqa: F401
+    import gearpipe.tracking  # noqa: F401
 
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     pids = [_train_in_child(uri, i) for i in range(2)]
@@ -73,7 +73,7 @@ def test_two_trainers_on_a_fresh_sqlite_store_both_succeed(tmp_path):
 
 
 def test_unreachable_tracking_server_fails_within_seconds():
-    from pipeline.tracking import Tracker, TrackingError
+    from gearpipe.tracking import Tracker, TrackingError
 
     start = time.monotonic()
     with pytest.raises(TrackingError, match="Cannot reach the tracking server 'http://127.0.0.1:9/'"):
@@ -85,7 +85,7 @@ def test_a_blackholed_tracking_server_times_out(monkeypatch):
     """A host that never answers (the connect times out) is reported as such, after the bounded wait."""
     import socket
 
-    from pipeline.tracking import Tracker, TrackingError, _mlflow
+    from gearpipe.tracking import Tracker, TrackingError, _mlflow
 
     def never(address, timeout=None):
         assert timeout is not None and timeout <= 10
@@ -99,7 +99,7 @@ def test_a_blackholed_tracking_server_times_out(monkeypatch):
 
 def test_csv_feature_table_keeps_its_settings_for_train(tmp_path):
     """'gearpipe features --out x.csv' tables are accepted by the learning commands."""
-    from pipeline.cli._common import load_features
+    from gearpipe.cli._common import load_features
 
     table = make_table()
     path = write_table(table, tmp_path / "f.csv")
@@ -113,7 +113,7 @@ def test_csv_feature_table_keeps_its_settings_for_train(tmp_path):
 
 
 def test_csv_settings_of_another_table_version_are_refused(tmp_path):
-    from pipeline._validation import DataFormatError
+    from gearpipe._validation import DataFormatError
 
     path = write_table(make_table(), tmp_path / "f.csv")
     with open(path, "a") as fh:  # the CSV changed after 'gearpipe features' wrote its settings
@@ -130,7 +130,7 @@ def test_csv_settings_of_another_table_version_are_refused(tmp_path):
 def test_a_server_that_accepts_but_never_answers_fails_within_seconds():
     import socket
 
-    from pipeline.tracking import Tracker, TrackingError
+    from gearpipe.tracking import Tracker, TrackingError
 
     preset = "MLFLOW_HTTP_REQUEST_TIMEOUT" in os.environ
     with socket.socket() as srv:  # the kernel completes the connection; nothing ever replies
@@ -149,7 +149,7 @@ def test_simulate_checks_out_before_simulating(monkeypatch, tmp_path, capsys):
     def never(*args, **kwargs):
         raise AssertionError("the simulation ran before --out was checked")
 
-    monkeypatch.setattr("pipeline.simulate.generate_batch", never)
+    monkeypatch.setattr("gearpipe.simulate.generate_batch", never)
     (tmp_path / "afile").write_text("precious")
     assert _main.main(["simulate", "--out", str(tmp_path / "afile"), "--overwrite", "--no-progress"]) == 2
     assert "not a folder" in capsys.readouterr().err and (tmp_path / "afile").read_text() == "precious"

@@ -12,9 +12,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pipeline._validation import DataFormatError, GearpipeError
-from pipeline.io import load_dataset, read_signal
-from pipeline.io._validate import validate_manifest, validate_meta
+from gearpipe._validation import DataFormatError, GearpipeError
+from gearpipe.io import load_dataset, read_signal
+from gearpipe.io._validate import validate_manifest, validate_meta
 
 from .corpus import N_SAMPLES, N_SIGNALS, _meta, make_dataset
 

@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.order import order_spectrum, order_track
-from pipeline.simulate import GearPair, default_config, generate_batch, simulate_gfd_twin
-from pipeline.simulate._generator import validate_config
-from pipeline.simulate._twin import (
+from gearpipe._validation import ParameterError
+from gearpipe.order import order_spectrum, order_track
+from gearpipe.simulate import GearPair, default_config, generate_batch, simulate_gfd_twin
+from gearpipe.simulate._generator import validate_config
+from gearpipe.simulate._twin import (
     GFD_TWIN_LOADS,
     _load_seed,
     gfd_load_torque,
@@ -121,7 +121,7 @@ def test_broken_tooth_raises_the_shaft_sidebands(twin):
 @pytest.mark.skipif(not GFD.is_dir(), reason=f"GFD recordings not found at {GFD} "
                     "(set GEARPIPE_DATA to the folder that holds gfd/)")
 def test_meta_matches_read_gfd(twin):
-    from pipeline.io import read_gfd
+    from gearpipe.io import read_gfd
 
     real = read_gfd(GFD, fs=None, channels=("a1",), loads=list(LOADS), window=4300)
     window_cols = {"parent_signal_id", "window_index", "start_sample"}

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.order import order_spectrum, order_track
-from pipeline.simulate import Case, GearPair, Ramp, Tabulated, make_fault, mesh_stiffness, simulate_gear_vibration, simulate_reference
+from gearpipe._validation import ParameterError
+from gearpipe.order import order_spectrum, order_track
+from gearpipe.simulate import Case, GearPair, Ramp, Tabulated, make_fault, mesh_stiffness, simulate_gear_vibration, simulate_reference
 
 FS = 20480.0
 

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from pipeline.order import estimate_speed
-from pipeline.simulate import Case, GearPair, Ramp, SineRipple, TipRelief, mesh_tables, simulate_gear_vibration
+from gearpipe.order import estimate_speed
+from gearpipe.simulate import Case, GearPair, Ramp, SineRipple, TipRelief, mesh_tables, simulate_gear_vibration
 
 FS = 20480.0
 

@@ -2,17 +2,17 @@
 import numpy as np
 import pytest
 
-from pipeline.simulate import Case, GearPair, Ramp, Tabulated, make_fault, mesh_stiffness
-from pipeline.simulate import simulate_gear_vibration, simulate_reference
-from pipeline.simulate import MODELS, DriveTrain, natural_frequencies
-from pipeline.simulate._dynamics import build_system
-from pipeline.simulate._tribology import (
+from gearpipe.simulate import Case, GearPair, Ramp, Tabulated, make_fault, mesh_stiffness
+from gearpipe.simulate import simulate_gear_vibration, simulate_reference
+from gearpipe.simulate import MODELS, DriveTrain, natural_frequencies
+from gearpipe.simulate._dynamics import build_system
+from gearpipe.simulate._tribology import (
     Lubricant,
     contact_kinematics,
     squeeze_film_damping,
     xu_friction_coefficient,
 )
-from pipeline._validation import ParameterError
+from gearpipe._validation import ParameterError
 
 FS = 20480.0
 
@@ -172,7 +172,7 @@ def test_squeeze_film_closed_form_matches_reynolds(pair):
     lub = Lubricant()
     s = np.array([pair.base_radius1 * np.tan(pair.pressure_angle)])
     c = squeeze_film_damping(pair, s, 2 * np.pi * 30, np.array([400.0]), lub)[0]
-    from pipeline.simulate._tribology import film_thickness
+    from gearpipe.simulate._tribology import film_thickness
     h0 = film_thickness(pair, s, 2 * np.pi * 30, np.array([400.0]), lub)[0]
     radius = contact_kinematics(pair, s, 1.0)[2][0]
     x = np.linspace(0, 3000 * np.sqrt(2 * radius * h0), 400001)
@@ -272,8 +272,8 @@ def test_bad_family_options(pair):
 
 
 def test_generator_and_cli_take_every_model(tmp_path):
-    from pipeline.cli import _simulate
-    from pipeline.simulate import generate_batch, load_config
+    from gearpipe.cli import _simulate
+    from gearpipe.simulate import generate_batch, load_config
 
     assert _simulate.MODELS == MODELS
     config = load_config(model="8dof", fs=8192.0, n_samples=64, fault_types=["crack"], severities=[0.0, 0.5],

@@ -4,11 +4,11 @@ import json
 import numpy as np
 import pytest
 
-from pipeline._validation import ParameterError
-from pipeline.cli._main import main
-from pipeline.io import load_dataset
-from pipeline.simulate import default_config, demo_signals, generate_batch, generate_dataset, load_config
-import pipeline.simulate._generator as generator
+from gearpipe._validation import ParameterError
+from gearpipe.cli._main import main
+from gearpipe.io import load_dataset
+from gearpipe.simulate import default_config, demo_signals, generate_batch, generate_dataset, load_config
+import gearpipe.simulate._generator as generator
 
 
 def small_config(**kw):
@@ -154,9 +154,9 @@ def _assert_same_batch(a, b):
 def test_jobs_do_not_change_signals(small, monkeypatch):
     _assert_same_batch(generate_batch(small_config(), progress=False, n_jobs=2), small)
     # the spawn-based pool, used where forking is not safe
-    import pipeline._parallel
+    import gearpipe._parallel
 
-    monkeypatch.setattr(pipeline._parallel, "fork_is_safe", lambda: False)
+    monkeypatch.setattr(gearpipe._parallel, "fork_is_safe", lambda: False)
     _assert_same_batch(generate_batch(small_config(), progress=False, n_jobs=2), small)
 
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from pipeline.simulate import (
+from gearpipe.simulate import (
     GearPair,
     RootCrack,
     fit_fourier_series,
@@ -14,7 +14,7 @@ from pipeline.simulate import (
     rectangular_mesh_stiffness,
     single_double_stiffness,
 )
-from pipeline._validation import ParameterError
+from gearpipe._validation import ParameterError
 
 
 @pytest.fixture(scope="module")

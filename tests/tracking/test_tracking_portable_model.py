@@ -12,10 +12,10 @@ import mlflow
 import numpy as np
 import pytest
 
-from pipeline.cli._main import main
-from pipeline.features import features_from_settings
-from pipeline.io import write_table
-from pipeline.simulate import demo_signals
+from gearpipe.cli._main import main
+from gearpipe.features import features_from_settings
+from gearpipe.io import write_table
+from gearpipe.simulate import demo_signals
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -39,14 +39,14 @@ import json, sys
 import mlflow, numpy as np, pandas as pd
 mlflow.set_tracking_uri(sys.argv[1])
 model = mlflow.pyfunc.load_model("models:/demo-severity@current")
-import pipeline
+import gearpipe
 path = mlflow.artifacts.download_artifacts("models:/demo-severity@current")
 raw = pd.read_json(f"{path}/artifacts/raw_input_example.json", orient="split")
 raw["signal"] = raw["signal"].map(np.asarray)
 raw[["speed_hz", "load"]] = raw[["speed_hz", "load"]].astype(float)  # JSON drops the .0
 table = pd.read_parquet(sys.argv[2])
 cols = model.metadata.metadata["gearpipe"]["required_columns"]
-out = {"pipeline_file": pipeline.__file__,
+out = {"package_file": gearpipe.__file__,
        "features": model.predict(table[cols]).tolist(),
        "raw": model.predict(raw).tolist(),
        "proba_columns": list(model.predict(table[cols].head(3), params={"proba": True}).columns),
@@ -62,7 +62,7 @@ def test_model_loads_in_a_fresh_process_from_its_own_code(trained, tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     # the pickled pipeline was resolved against the code logged with the model, not this checkout
-    assert "/code/" in out["pipeline_file"] and not out["pipeline_file"].startswith(str(REPO))
+    assert "/code/" in out["package_file"] and not out["package_file"].startswith(str(REPO))
     assert np.mean(np.equal(out["features"], out["truth"])) > 0.85  # the demo severities separate; chance 0.5
     assert len(out["raw"]) == 2 and set(out["raw"]) <= {0, 1}
     assert out["proba_columns"] == ["0", "1"]

@@ -12,10 +12,10 @@ import pandas as pd
 import pytest
 from sklearn.base import clone
 
-from pipeline._validation import ParameterError
-from pipeline.features import FEATURE_NAMES
-from pipeline.models import make_severity_pipeline
-from pipeline.transfer import (
+from gearpipe._validation import ParameterError
+from gearpipe.features import FEATURE_NAMES
+from gearpipe.models import make_severity_pipeline
+from gearpipe.transfer import (
     ADAPT_METHODS,
     adapt,
     coral_transform,
@@ -25,7 +25,7 @@ from pipeline.transfer import (
     mean_shift_transform,
 )
 
-pytestmark = pytest.mark.filterwarnings("ignore::pipeline.features.OutOfRangeWarning")
+pytestmark = pytest.mark.filterwarnings("ignore::gearpipe.features.OutOfRangeWarning")
 
 D = len(FEATURE_NAMES)
 DELTA = np.r_[np.ones(4), np.zeros(D - 4)]

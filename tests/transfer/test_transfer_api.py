@@ -1,11 +1,11 @@
-"""The public surface of pipeline.transfer: names, docstrings with Parameters, doctests."""
+"""The public surface of gearpipe.transfer: names, docstrings with Parameters, doctests."""
 import doctest
 import inspect
 
 import pytest
 
-import pipeline.transfer as transfer
-from pipeline.transfer import _adapt, _curve, _domains
+import gearpipe.transfer as transfer
+from gearpipe.transfer import _adapt, _curve, _domains
 
 
 def test_public_names():

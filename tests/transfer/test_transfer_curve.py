@@ -11,10 +11,10 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from pipeline._validation import ParameterError  # noqa: E402
-from pipeline.features import extract_features  # noqa: E402
-from pipeline.simulate import demo_signals  # noqa: E402
-from pipeline.transfer import (  # noqa: E402
+from gearpipe._validation import ParameterError  # noqa: E402
+from gearpipe.features import extract_features  # noqa: E402
+from gearpipe.simulate import demo_signals  # noqa: E402
+from gearpipe.transfer import (  # noqa: E402
     CURVE_COLUMNS,
     combine_tables,
     plot_transfer_curve,

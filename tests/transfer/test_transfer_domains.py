@@ -3,10 +3,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import DataFormatError, ParameterError
-from pipeline.features import FEATURE_NAMES
-from pipeline.simulate import demo_signals
-from pipeline.transfer import combine_batches, combine_tables, select, select_mask
+from gearpipe._validation import DataFormatError, ParameterError
+from gearpipe.features import FEATURE_NAMES
+from gearpipe.simulate import demo_signals
+from gearpipe.transfer import combine_batches, combine_tables, select, select_mask
 
 
 @pytest.fixture

@@ -3,8 +3,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline._validation import DataFormatError, ParameterError
-from pipeline.transfer import few_shot_split
+from gearpipe._validation import DataFormatError, ParameterError
+from gearpipe.transfer import few_shot_split
 
 
 def _windows(counts_per_class, *, label="severity"):
