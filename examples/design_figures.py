@@ -12,10 +12,10 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from pipeline.design import (BacklashOscillator, bifurcation, dynamic_reliability, gear_train_model,  # noqa: E402
+from gearpipe.design import (BacklashOscillator, bifurcation, dynamic_reliability, gear_train_model,  # noqa: E402
                              modal_sensitivity, natural_frequencies, optimise_relief, seed_pair, te_fluctuation,
                              transmission_error)
-from pipeline.design._plots import (plot_bifurcation, plot_reliability_history, plot_sensitivity,  # noqa: E402
+from gearpipe.design._plots import (plot_bifurcation, plot_reliability_history, plot_sensitivity,  # noqa: E402
                                     plot_transmission_error)
 
 docs = Path(__file__).resolve().parents[1] / "docs"

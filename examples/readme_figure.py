@@ -9,8 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from pipeline.plots import plot_mesh_stiffness, plot_spectrum  # noqa: E402
-from pipeline.simulate import Case, GearPair, make_fault, simulate_gear_vibration  # noqa: E402
+from gearpipe.plots import plot_mesh_stiffness, plot_spectrum  # noqa: E402
+from gearpipe.simulate import Case, GearPair, make_fault, simulate_gear_vibration  # noqa: E402
 
 pair = GearPair()
 crack = make_fault("crack", pair, 0.5)
