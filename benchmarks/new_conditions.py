@@ -13,12 +13,21 @@ Every task splits whole operating conditions (so whole recordings):
   (20 Hz is extrapolation downwards, 40 Hz upwards), each load out, and train
   on the middle condition alone and test on each other one;
 * ``hard``: ``data/hard_simulation.json`` (crack, chip and spall at 3
-  severities and healthy: 10 classes; 15, 30, 45 Hz and a 15 -> 45 Hz
-  run-up; 2 loads), seen through a transmission-path resonance (3 kHz,
-  5 % damping, gain 5) with measurement noise at 10 dB SNR: the same task kinds,
-  with windows of 3 revolutions (all that its 15 Hz recordings hold);
+  severities and healthy: 10 classes; the levels of each fault type lose about
+  2, 4 and 6 % RMS mesh stiffness; 15, 30, 45 Hz and a 15 -> 45 Hz run-up;
+  2 loads; 1.6 s recordings), seen through a transmission-path resonance
+  (3 kHz, 5 % damping, gain 5) with measurement noise at 10 dB SNR: the same
+  task kinds;
+* ``correction``: ``data/correction_simulation.json``, the profile-correction
+  severity as the label (no relief, and linear tip relief of 2, 5, 10 um over
+  1 or 2.5 mm on both wheels: 7 classes; 20/30/40 Hz x 2 loads): the same task
+  kinds, so the unseen speed among them;
 * ``gfd``: the GFD recordings, channels a1-a4 (fs unknown, in orders):
   loads 0-40 % -> 50-90 % and back.
+
+For the simulated sets, the ceiling: within each condition, train on one
+repetition and test on the other (whole recordings; what the classes allow
+where no condition changes).
 
 At every test condition one healthy recording is set aside as the healthy
 reference (the 'reference' correction reads it; deployment at a new
@@ -44,11 +53,6 @@ import numpy as np
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Feature settings that differ from the defaults, per set: the harder set's 15 Hz recordings
-#: (0.4 s) hold 5 whole revolutions, 3 after the edge revolutions are dropped.
-_SET_SETTINGS = {"hard": {"window_revs": 3}}
-
-
 # ------------------------------------------------------------------ data
 def _simulated(name, quick, progress, cache):
     """The simulated set, cached as a dataset keyed by its configuration."""
@@ -56,11 +60,13 @@ def _simulated(name, quick, progress, cache):
     from gearpipe.io import load_dataset, write_dataset
     from gearpipe.simulate import generate_batch, load_config
 
-    config = load_config(None if name == "default" else ROOT / "data" / "hard_simulation.json")
+    config = load_config(None if name == "default" else ROOT / "data" / f"{name}_simulation.json")
     if quick:
-        config.update(repetitions=1, n_samples=4096 if name == "hard" else 8192)
+        config.update(repetitions=1, n_samples=16384 if name == "hard" else 8192)
         if name == "hard":
             config.update(fault_types=["crack"], severities=[0.0, 0.45, 0.9])
+        if name == "correction":
+            config["corrections"] = {**config["corrections"], "amounts_um": [0.0, 5.0, 10.0], "lengths_um": [2500.0]}
     key = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
     path = cache / f"{name}-sim-{key}"
     if path.is_dir():
@@ -75,6 +81,8 @@ def _simulated(name, quick, progress, cache):
         kind = batch.meta["fault_type"].astype(str) + "-" + batch.meta["severity"].astype(str)
         codes = {k: i for i, k in enumerate(sorted(set(kind) - {"healthy-0"}), start=1)} | {"healthy-0": 0}
         batch.meta["label"] = kind.map(codes).astype(int)
+    elif name == "correction":
+        batch.meta["label"] = batch.meta["correction"]  # 0 = no relief, one class per amount x length
     else:
         batch.meta["label"] = batch.meta["severity"]
     return batch
@@ -131,19 +139,29 @@ def configurations(table, default):
 
 
 def tasks(name, table):
+    """(task, train rows, test rows, use a healthy reference) of one set."""
     from gearpipe.evaluate import condition_parts, condition_tasks
 
     if name.startswith("gfd"):
         low = table["load"].astype(float) <= 40
-        return [("loads 0-40 -> 50-90", low.to_numpy(), ~low.to_numpy()),
-                ("loads 50-90 -> 0-40", ~low.to_numpy(), low.to_numpy())]
+        return [("loads 0-40 -> 50-90", low.to_numpy(), ~low.to_numpy(), True),
+                ("loads 50-90 -> 0-40", ~low.to_numpy(), low.to_numpy(), True)]
     conds = sorted(table["condition"].astype(str).unique())
     parts = condition_parts(table)
-    # the one-condition tasks start from the middle speed at the lowest load
-    mid = sorted(parts["speed_part"].unique(), key=lambda s: float("".join(c for c in s if c.isdigit() or c == ".") or 0))
-    speed = mid[len(mid) // 2]
-    start = [c for c in conds if c.startswith(speed)][:1]
-    return list(condition_tasks(table, single_from=start))
+    # the one-condition tasks start from the middle constant speed at the lowest load
+    speeds = sorted({s for s in parts["speed_part"].unique() if "ramp" not in s},
+                    key=lambda s: float("".join(c for c in s if c.isdigit() or c == ".")))
+    speed = speeds[len(speeds) // 2]
+    start = [c for c in conds if c.startswith(speed + "_")][:1]
+    out = [(*task, True) for task in condition_tasks(table, single_from=start)]
+    # the ceiling: train on one repetition of a condition, test on the other (whole recordings);
+    # no healthy reference is set aside there (each class has one test recording)
+    if "repetition" in table and table["repetition"].nunique() > 1:
+        cond = table["condition"].astype(str).to_numpy()
+        first = (table["repetition"] == table["repetition"].min()).to_numpy()
+        for c in conds:
+            out.append((f"same condition, other repetition: {c}", (cond == c) & first, (cond == c) & ~first, False))
+    return out
 
 
 def run_set(name, table, default, *, label="label", seed=0):
@@ -152,8 +170,8 @@ def run_set(name, table, default, *, label="label", seed=0):
 
     rows = []
     configs = configurations(table, default)
-    for task, train, test in tasks(name, table):
-        ref = reference_mask(table, test, label=label, random_state=seed)
+    for task, train, test, use_reference in tasks(name, table):
+        ref = reference_mask(table, test, label=label, random_state=seed) if use_reference else None
         for cname, factory in configs.items():
             t0 = time.perf_counter()
             with warnings.catch_warnings():
@@ -180,7 +198,7 @@ def summarise(df):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sets", default="default,hard,gfd")
+    parser.add_argument("--sets", default="default,hard,correction,gfd")
     parser.add_argument("--quick", action="store_true", help="small grids (a smoke run)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--data", help="folder holding gfd/ (default: $GEARPIPE_DATA or ../shared/data)")
@@ -210,7 +228,7 @@ def main(argv=None):
                 frames.append(run_set(f"gfd {ch}", table, default))
         else:
             batch = _simulated(name, args.quick, progress, cache)
-            table = _table(f"{name}{'-quick' if args.quick else ''}", batch, {**settings, **_SET_SETTINGS.get(name, {})},
+            table = _table(f"{name}{'-quick' if args.quick else ''}", batch, settings,
                            cache, args.jobs, progress)
             frames.append(run_set(name, table, default))
         print(f"{name}: {time.perf_counter() - t0:.0f} s")

@@ -32,6 +32,8 @@ loads: output torque in N m, the same forms.
 severities: fault size as a fraction of the largest the model supports
   (crack tip at the tooth centreline, spall over the full face width, whole
   active profile lost), starting with 0 (healthy); level i is severity i.
+  A configuration file (--config) may give one list per fault type instead
+  ({"crack": [0, 0.5, 1], "chip": [0, 0.1, 0.3]}: the same number of levels).
 The full configuration goes into manifest.json; the same configuration and
 seed give the same dataset bit for bit. Nothing is written if generation
 fails or is interrupted.

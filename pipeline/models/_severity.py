@@ -19,7 +19,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from .._validation import DataFormatError, ParameterError, check_option
 from ..features import CONDITION_COLUMNS, UnitRangeScaler, feature_columns
-from ..project import ConditionProjection, ConditionRegression, HealthyReference
+from ..project import ConditionProjection, ConditionRegression, ConditionStableSelector, HealthyReference
 from ._baselines import make_classifier
 
 __all__ = ["SeverityFeatures", "make_severity_pipeline", "severity_fit_params", "PROJECTIONS", "DEFAULT_SEVERITY"]
@@ -44,6 +44,8 @@ DEFAULT_SEVERITY = {"classifier": "rf", "classifier_params": None, "projection":
 
 #: Working-condition corrections of :class:`SeverityFeatures`.
 PROJECTIONS = ("nap", "regression", "reference", "none")
+#: Feature selections of :class:`SeverityFeatures`.
+SELECTIONS = ("none", "stable")
 
 
 def _projection_name(projection):
@@ -92,12 +94,25 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         The healthy class ('reference').
     reference_column : str, default='reference'
         Boolean column flagging healthy reference windows ('reference').
+    select : {'none', 'stable'}, default='none'
+        'stable' keeps the features whose means move between the training
+        recordings of one class (``group_column``: other conditions, other
+        repetitions) less than ``max_condition_ratio`` times as much as the
+        class means differ (:class:`~gearpipe.project.ConditionStableSelector`);
+        with one recording per class every feature is kept.
+    max_condition_ratio : float, default=0.5
+        The ratio for ``select='stable'``.
+    group_column : str, default='recording_id'
+        The units compared within a class by ``select='stable'`` (when the
+        table has the column; else the conditions).
 
     Attributes
     ----------
     feature_columns_ : list of str
+        The features used (after the selection).
     feature_scaler_ : UnitRangeScaler
         Fitted on the training table only.
+    selector_ : ConditionStableSelector or None
     projection_ : ConditionProjection, ConditionRegression, HealthyReference or None
     condition_columns_ : list of str
         Condition columns appended (those constant in training are left out, with a warning).
@@ -109,7 +124,8 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
 
     def __init__(self, feature_columns=None, condition_columns=("speed_hz", "load"), projection="nap",
                  condition_column="condition", n_components="auto", condition_ranges=None, healthy_label=0,
-                 reference_column="reference"):
+                 reference_column="reference", select="none", max_condition_ratio=0.5,
+                 group_column="recording_id"):
         self.feature_columns = feature_columns
         self.condition_columns = condition_columns
         self.projection = projection
@@ -118,6 +134,9 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         self.condition_ranges = condition_ranges
         self.healthy_label = healthy_label
         self.reference_column = reference_column
+        self.select = select
+        self.max_condition_ratio = max_condition_ratio
+        self.group_column = group_column
 
     def _condition_ranges(self, X):
         given = dict(self.condition_ranges or {})
@@ -146,17 +165,28 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
 
     def fit(self, X, y=None):
         name = _projection_name(self.projection)
-        self.feature_columns_ = (list(self.feature_columns) if self.feature_columns is not None
-                                 else feature_columns(X))
+        check_option("select", self.select, SELECTIONS)
+        columns = list(self.feature_columns) if self.feature_columns is not None else feature_columns(X)
+        for what, needed in (("projection", name != "none"), ("select", self.select != "none")):
+            if needed and y is None:
+                raise ParameterError(f"SeverityFeatures.fit: {what}={getattr(self, what)!r} needs the class labels y.")
+        for what, needed in (("projection", name in ("nap", "reference")), ("select", self.select != "none")):
+            if needed and self.condition_column not in X.columns:
+                raise DataFormatError(f"SeverityFeatures.fit: the feature table lacks the condition column "
+                                      f"{self.condition_column!r} that {what}={getattr(self, what)!r} needs.")
+        self.selector_ = None
+        if self.select == "stable":
+            # the ratio is the same for any affine scale of a feature: no scaler needed here
+            self.selector_ = ConditionStableSelector(max_ratio=self.max_condition_ratio).fit(
+                _columns(X, columns, "SeverityFeatures.fit"), y,
+                condition=X[self.condition_column].astype(str).to_numpy(),
+                groups=X[self.group_column].astype(str).to_numpy() if self.group_column in X.columns else None)
+            columns = [c for c, keep in zip(columns, self.selector_.support_) if keep]
+        self.feature_columns_ = columns
         feats = _columns(X, self.feature_columns_, "SeverityFeatures.fit")
         self.feature_scaler_ = UnitRangeScaler().fit(feats)
         scaled = self.feature_scaler_.transform(feats)
         self.projection_ = None
-        if name != "none" and y is None:
-            raise ParameterError(f"The condition correction {name!r} needs the class labels y in fit.")
-        if name in ("nap", "reference") and self.condition_column not in X.columns:
-            raise DataFormatError(f"SeverityFeatures.fit: the feature table lacks the condition column "
-                                  f"{self.condition_column!r} that projection={name!r} needs.")
         if name == "nap":
             cond = X[self.condition_column].astype(str).to_numpy()
             spans = pd.DataFrame({"y": np.asarray(y), "c": cond}).groupby("y")["c"].nunique()
@@ -209,7 +239,7 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
 
 def make_severity_pipeline(classifier="rf", *, projection="none", conditions=False, random_state=None,
                            classifier_params=None, n_components="auto", feature_columns=None,
-                           condition_ranges=None):
+                           condition_ranges=None, select="none", max_condition_ratio=0.5):
     """The whole learning half as an sklearn Pipeline: features -> condition correction -> classifier.
 
     Parameters
@@ -234,6 +264,11 @@ def make_severity_pipeline(classifier="rf", *, projection="none", conditions=Fal
         Feature columns; None: every feature column of the training table.
     condition_ranges : dict or None
         Physical range per condition column (see :class:`SeverityFeatures`).
+    select : {'none', 'stable'}, default='none'
+        Keep only the features the training conditions move little against the
+        classes (see :class:`SeverityFeatures`).
+    max_condition_ratio : float, default=0.5
+        The ratio for ``select='stable'``.
 
     Returns
     -------
@@ -245,7 +280,8 @@ def make_severity_pipeline(classifier="rf", *, projection="none", conditions=Fal
         classifier, random_state=random_state, **(classifier_params or {}))
     feats = SeverityFeatures(feature_columns=feature_columns,
                              condition_columns=CONDITION_COLUMNS if conditions else (),
-                             projection=projection, n_components=n_components, condition_ranges=condition_ranges)
+                             projection=projection, n_components=n_components, condition_ranges=condition_ranges,
+                             select=select, max_condition_ratio=max_condition_ratio)
     return Pipeline([("features", feats), ("classifier", clf)])
 
 

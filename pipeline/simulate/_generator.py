@@ -77,11 +77,7 @@ def validate_config(config):
     check_range("damping_ratio", config["damping_ratio"], 0, 0.5)
     for ft in config["fault_types"]:
         check_option("fault_types", ft, tuple(t for t in FAULT_TYPES if t != "healthy"))
-    sev = [check_range("severities", s, 0, 1) for s in config["severities"]]
-    if not sev or sev[0] != 0 or any(b <= a for a, b in zip(sev, sev[1:])):
-        raise ParameterError(
-            f"'severities' must start at 0 (healthy) and increase strictly within [0, 1], got {sev}."
-        )
+    n_levels = _check_severities(config)
     if not config["speeds"] or not config["loads"]:
         raise ParameterError("'speeds' and 'loads' must each list at least one profile.")
     duration = config["n_samples"] / config["fs"]
@@ -104,7 +100,7 @@ def validate_config(config):
         if peak > _MAX_LOAD:
             raise ParameterError(f"loads[{i}] reaches {peak:g} N m, beyond the {_MAX_LOAD:g} N m the gear-pair "
                                  "model is meant for (tooth stresses far past yield).")
-    n_signals = (len(config["fault_types"]) * len(sev) * len(config["speeds"]) * len(config["loads"])
+    n_signals = (len(config["fault_types"]) * n_levels * len(config["speeds"]) * len(config["loads"])
                  * config["repetitions"])
     size = n_signals * config["n_samples"] * 4 * 2  # signals and speed, float32
     if config["n_samples"] > _MAX_SAMPLES or size > _memory_bytes() / 2:
@@ -143,6 +139,30 @@ def _memory_bytes():
         return 16 * 2 ** 30
 
 
+def _check_severities(config):
+    """One list for every fault type, or one list per fault type (the same number of levels each); the count."""
+    spec = config["severities"]
+    per_type = spec if isinstance(spec, dict) else {ft: spec for ft in config["fault_types"]}
+    if isinstance(spec, dict) and set(spec) != set(config["fault_types"]):
+        raise ParameterError(f"'severities' given per fault type must name exactly the fault_types "
+                             f"{sorted(config['fault_types'])}, got {sorted(spec)}.")
+    for ft, levels in per_type.items():
+        name = f"severities[{ft!r}]" if isinstance(spec, dict) else "severities"
+        sev = [check_range(name, s, 0, 1) for s in levels]
+        if not sev or sev[0] != 0 or any(b <= a for a, b in zip(sev, sev[1:])):
+            raise ParameterError(f"'{name}' must start at 0 (healthy) and increase strictly within [0, 1], got {sev}.")
+    counts = {len(v) for v in per_type.values()}
+    if len(counts) > 1:
+        raise ParameterError(f"'severities' per fault type must have the same number of levels, got "
+                             f"{ {ft: len(v) for ft, v in per_type.items()} }.")
+    return len(spec) if not isinstance(spec, dict) else counts.pop()
+
+
+def _severity_levels(config, fault_type):
+    spec = config["severities"]
+    return spec[fault_type] if isinstance(spec, dict) else spec
+
+
 def _cases(config, pair):
     """The grid as a list of (Case, meta row)."""
     seed = config["seed"]
@@ -152,7 +172,7 @@ def _cases(config, pair):
     relief = TipRelief(**config["relief"]).check(pair) if config.get("relief") else None
     classes = [("healthy", 0, 0.0)]
     for ft in config["fault_types"]:
-        classes += [(ft, level, frac) for level, frac in enumerate(config["severities"]) if level > 0]
+        classes += [(ft, level, frac) for level, frac in enumerate(_severity_levels(config, ft)) if level > 0]
     corrections = correction_classes(config["corrections"], pair, relief)
     grid = [(c, s, l, r, k) for c in classes for k in range(len(corrections)) for s in range(len(speeds))
             for l in range(len(loads)) for r in range(config["repetitions"])]

@@ -76,11 +76,25 @@ def test_interrupted_generation_writes_nothing(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_severities_per_fault_type():
+    # one list per fault type: the same levels, each its own size
+    cfg = small_config(speeds=[25.0], severities={"crack": [0.0, 0.8], "chip": [0.0, 0.1]})
+    meta = generate_batch(cfg, progress=False).meta.set_index("fault_type")
+    assert meta.loc["crack", "severity"] == meta.loc["chip", "severity"] == 1
+    uniform = generate_batch(small_config(speeds=[25.0], severities=[0.0, 0.8]), progress=False).meta.set_index("fault_type")
+    assert meta.loc["crack", "severity_value"] == pytest.approx(uniform.loc["crack", "severity_value"])
+    # a chip of 0.1 of the active profile is an eighth of one of 0.8
+    assert meta.loc["chip", "severity_value"] == pytest.approx(uniform.loc["chip", "severity_value"] / 8)
+
+
 @pytest.mark.parametrize(
     "override, match",
     [
         ({"severities": [0.2, 0.5]}, "must start at 0"),
         ({"severities": [0.0, 1.5]}, "'severities' must lie in"),
+        ({"severities": {"crack": [0.0, 0.5]}}, "must name exactly the fault_types"),
+        ({"severities": {"crack": [0.0, 0.5], "chip": [0.0, 0.1, 0.2]}}, "same number of levels"),
+        ({"severities": {"crack": [0.0, 0.5], "chip": [0.1, 0.2]}}, "'severities\\['chip'\\]' must start at 0"),
         ({"speeds": [0.0]}, "speeds\\[0\\] must stay > 0"),
         ({"speeds": [-20.0]}, "must stay > 0"),
         ({"fault_types": ["dent"]}, "Allowed values are"),
