@@ -105,6 +105,8 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
     group_column : str, default='recording_id'
         The units compared within a class by ``select='stable'`` (when the
         table has the column; else the conditions).
+    min_features : int, default=1
+        The most stable features ``select='stable'`` keeps whatever their ratio.
 
     Attributes
     ----------
@@ -125,7 +127,7 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
     def __init__(self, feature_columns=None, condition_columns=("speed_hz", "load"), projection="nap",
                  condition_column="condition", n_components="auto", condition_ranges=None, healthy_label=0,
                  reference_column="reference", select="none", max_condition_ratio=0.5,
-                 group_column="recording_id"):
+                 group_column="recording_id", min_features=1):
         self.feature_columns = feature_columns
         self.condition_columns = condition_columns
         self.projection = projection
@@ -137,6 +139,7 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         self.select = select
         self.max_condition_ratio = max_condition_ratio
         self.group_column = group_column
+        self.min_features = min_features
 
     def _condition_ranges(self, X):
         given = dict(self.condition_ranges or {})
@@ -177,7 +180,7 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         self.selector_ = None
         if self.select == "stable":
             # the ratio is the same for any affine scale of a feature: no scaler needed here
-            self.selector_ = ConditionStableSelector(max_ratio=self.max_condition_ratio).fit(
+            self.selector_ = ConditionStableSelector(max_ratio=self.max_condition_ratio, min_features=self.min_features).fit(
                 _columns(X, columns, "SeverityFeatures.fit"), y,
                 condition=X[self.condition_column].astype(str).to_numpy(),
                 groups=X[self.group_column].astype(str).to_numpy() if self.group_column in X.columns else None)

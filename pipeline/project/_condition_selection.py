@@ -16,7 +16,7 @@ import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
 
-from .._validation import DataFormatError, ParameterError, check_range
+from .._validation import DataFormatError, ParameterError, check_range, ensure_int
 
 __all__ = ["condition_stability", "ConditionStableSelector"]
 
@@ -79,8 +79,10 @@ class ConditionStableSelector(TransformerMixin, BaseEstimator):
     Parameters
     ----------
     max_ratio : float, default=0.5
-        Largest :func:`condition_stability` ratio kept.  The feature with the
-        smallest ratio is kept whatever its value, so the selection is never empty.
+        Largest :func:`condition_stability` ratio kept.
+    min_features : int, default=1
+        The ``min_features`` features of smallest ratio are kept whatever their
+        ratio, so the selection is never empty.
 
     Attributes
     ----------
@@ -90,20 +92,23 @@ class ConditionStableSelector(TransformerMixin, BaseEstimator):
         The kept features (all of them when nothing could be measured).
     """
 
-    def __init__(self, max_ratio=0.5):
+    def __init__(self, max_ratio=0.5, min_features=1):
         self.max_ratio = max_ratio
+        self.min_features = min_features
 
     def fit(self, X, y=None, condition=None, groups=None):
         """Measure the ratios on training features ``X`` with labels ``y``, ``condition`` and ``groups``."""
         if y is None or condition is None:
             raise ParameterError("ConditionStableSelector.fit needs the class labels y and the condition labels.")
         check_range("max_ratio", self.max_ratio, 0, np.inf, low_inclusive=False)
+        ensure_int("min_features", self.min_features, minimum=1)
         self.ratio_ = condition_stability(X, y, condition, groups)
         if np.all(np.isnan(self.ratio_)):
             self.support_ = np.ones(len(self.ratio_), dtype=bool)
         else:
             self.support_ = self.ratio_ <= self.max_ratio
-            self.support_[np.nanargmin(self.ratio_)] = True
+            ranked = np.argsort(np.where(np.isnan(self.ratio_), np.inf, self.ratio_), kind="stable")
+            self.support_[ranked[:self.min_features]] = True
         self.n_features_in_ = len(self.ratio_)
         return self
 
