@@ -3,8 +3,9 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: run test bench gap-bench clean
+.PHONY: run test docs bench gap-bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -20,6 +21,14 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+# The API reference in docs/_build/html; warnings are errors. It executes the notebook (about a minute).
+docs: $(DOCS_STAMP)
+	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
+
 bench: $(STAMP)
 	$(BIN)/python benchmarks/simulate.py
 	$(BIN)/python benchmarks/features.py
@@ -33,4 +42,4 @@ gap-bench: $(STAMP)
 	$(BIN)/gearpipe gap benchmark --jobs 2
 
 clean:
-	rm -rf $(VENV) runs output
+	rm -rf $(VENV) runs output docs/_build docs/jupyter_execute docs/cli.rst

@@ -168,7 +168,7 @@ def dynamic_reliability(model, distributions, excitation, *, n=2300, margin=0.1,
     n : int, default=2300
         Monte Carlo samples (the seed paper's N = 2300).
     margin : float, default=0.1
-        Required relative separation |f_i - f_e| / f_i of every chosen mode
+        Required relative separation ``|f_i - f_e| / f_i`` of every chosen mode
         from every excitation.
     modes : sequence of int or None
         Indices of the modes that count (None: all).

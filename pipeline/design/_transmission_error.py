@@ -241,7 +241,7 @@ def te_step_ratio(te, *, axis=-1):
     Returns
     -------
     ndarray of shape (...)
-        Largest |te[i+1] - te[i]| (cyclically) over the peak-to-peak.
+        Largest ``|te[i+1] - te[i]|`` (cyclically) over the peak-to-peak.
 
     Examples
     --------

@@ -66,7 +66,7 @@ class UnitRangeScaler(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         any other value counts as out of range (whatever ``tol``).
     n_features_in_ : int
         Number of features seen in ``fit``.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (n_features,)
         Column names, when ``fit`` got a DataFrame with string column names.
 
     See Also
@@ -385,8 +385,8 @@ class ConditionAppender(TransformerMixin, BaseEstimator):
 
         Returns
         -------
-        Xt : ndarray of shape (n_samples, len(columns_))
-            Scaled features, then scaled conditions (a DataFrame with
+        Xt : ndarray of shape (n_samples, n_out)
+            Scaled features, then scaled conditions, ``n_out = len(columns_)`` (a DataFrame with
             ``set_output(transform="pandas")``).
 
         Warns

@@ -5,12 +5,8 @@ Plain functions on arrays: feature tables ``Xs`` (simulated) and ``Xr``
 order (or frequency) axis.  Every figure can be given a confidence interval
 with :func:`bootstrap_ci`.
 
-References
-----------
-.. [Gretton2012] A. Gretton, K. Borgwardt, M. Rasch, B. Schölkopf, A. Smola,
-   "A kernel two-sample test", JMLR 13 (2012) 723-773.
-.. [LopezPaz2017] D. Lopez-Paz, M. Oquab, "Revisiting classifier two-sample
-   tests", ICLR 2017.
+References: Gretton et al. (2012) for :func:`mmd_test`, Lopez-Paz and Oquab
+(2017) for :func:`domain_classifier_auc`.
 """
 from __future__ import annotations
 
@@ -115,6 +111,8 @@ def _mmd2_unbiased(K, a, same=None):
 def mmd_test(Xs, Xr, *, n_permutations=200, random_state=None):
     """Kernel two-sample test: unbiased MMD² with an RBF kernel and a permutation p-value.
 
+    The test of [Gretton2012]_.
+
     Parameters
     ----------
     Xs : array-like of shape (n_sim, n_features)
@@ -147,7 +145,8 @@ def mmd_test(Xs, Xr, *, n_permutations=200, random_state=None):
 
     References
     ----------
-    [Gretton2012]_
+    .. [Gretton2012] A. Gretton, K. Borgwardt, M. Rasch, B. Schölkopf, A. Smola,
+       "A kernel two-sample test", JMLR 13 (2012) 723-773.
     """
     Xs, Xr = _pair(Xs, Xr)
     n_permutations = ensure_int("n_permutations", n_permutations, minimum=1)
@@ -172,7 +171,7 @@ def domain_classifier_auc(Xs, Xr, *, cv=5, random_state=None, groups=None, class
     """Classifier two-sample test: cross-validated ROC AUC of telling simulated from recorded.
 
     An AUC near 0.5 means the classifier cannot tell the domains apart; near
-    1 means they are fully separable.
+    1 means they are fully separable [LopezPaz2017]_.
 
     Parameters
     ----------
@@ -206,7 +205,8 @@ def domain_classifier_auc(Xs, Xr, *, cv=5, random_state=None, groups=None, class
 
     References
     ----------
-    [LopezPaz2017]_
+    .. [LopezPaz2017] D. Lopez-Paz, M. Oquab, "Revisiting classifier two-sample
+       tests", ICLR 2017.
     """
     from sklearn.ensemble import GradientBoostingClassifier
     from sklearn.linear_model import LogisticRegression

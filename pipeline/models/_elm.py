@@ -83,7 +83,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
     ----------
     classes_ : ndarray of shape (n_classes,)
         Class labels.
-    input_weights_ : ndarray of shape (n_features_in_, n_hidden)
+    input_weights_ : ndarray of shape (n_features, n_hidden)
         ``W``.
     biases_ : ndarray of shape (n_hidden,)
         ``b``.
@@ -91,7 +91,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
         ``beta``.
     n_features_in_ : int
         Number of features seen in ``fit``.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (n_features,)
         Feature names, when ``fit`` got a DataFrame with string column names.
 
     See Also

@@ -198,7 +198,7 @@ class MLPClassifierTorch(ClassifierMixin, BaseEstimator):
         Rows of ``fit``'s ``X`` held out for early stopping (None without).
     n_features_in_ : int
         Number of features seen in ``fit``.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (n_features,)
         Feature names, when ``fit`` got a DataFrame with string column names.
 
     See Also

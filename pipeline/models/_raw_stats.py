@@ -54,7 +54,7 @@ def make_raw_baseline():
 
 
 def raw_window_statistics(x, *, axis=-1):
-    """Seven statistics of each raw window: std, RMS, kurtosis, skewness, crest factor, peak-to-peak, mean |x|.
+    """Seven statistics of each raw window: std, RMS, kurtosis, skewness, crest factor, peak-to-peak, mean ``|x|``.
 
     Parameters
     ----------

@@ -114,7 +114,7 @@ def nuisance_subspace(X, y, condition, *, n_components="auto", variance_threshol
 
     Returns
     -------
-    components : ndarray of shape (n_components_, n_features)
+    components : ndarray of shape (n_nuisance, n_features)
         Orthonormal rows spanning the nuisance subspace (``U.T`` in the
         notation ``P = I - U U^T``).
     singular_values : ndarray of shape (min(n_rows, n_features),)
@@ -270,7 +270,7 @@ class ConditionProjection(OneToOneFeatureMixin, TransformerMixin, BaseEstimator)
     ----------
     mean_ : ndarray of shape (n_features,)
         Mean of the training features.
-    nuisance_components_ : ndarray of shape (n_components_, n_features)
+    nuisance_components_ : ndarray of shape (n_nuisance, n_features)
         Orthonormal rows spanning the removed subspace.
     projection_ : ndarray of shape (n_features, n_features)
         ``I - nuisance_components_.T @ nuisance_components_``: symmetric and
@@ -288,7 +288,7 @@ class ConditionProjection(OneToOneFeatureMixin, TransformerMixin, BaseEstimator)
         The distinct classes seen in ``fit`` (None when ``y`` was None).
     n_features_in_ : int
         Number of features seen in ``fit``.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (n_features,)
         Feature names, when ``fit`` got a DataFrame with string column names.
 
     See Also
