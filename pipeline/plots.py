@@ -24,11 +24,13 @@ def plot_mesh_stiffness(pair, faults=None, *, revolutions=1.0, ax=None):
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     faults : dict of str to fault, optional
         Label to fault object; the healthy curve is always drawn.
     revolutions : float, default=1
         Pinion revolutions to draw.
     ax : matplotlib Axes, optional
+        Axes to draw on; None makes a new figure.
     """
     from .simulate import mesh_stiffness
 
@@ -49,14 +51,22 @@ def plot_spectrum(x, fs, *, labels=None, orders_of=None, max_freq=None, ax=None)
     Parameters
     ----------
     x : ndarray of shape (n_times,) or (n_signals, n_times)
+        Acceleration signals in m/s^2.
     fs : float
         Sampling rate in Hz.
     labels : list of str, optional
+        Legend entry of each signal.
     orders_of : float, optional
         Draw vertical lines at the harmonics of this frequency (e.g. the mesh frequency).
     max_freq : float, optional
         Upper frequency limit in Hz.
     ax : matplotlib Axes, optional
+        Axes to draw on; None makes a new figure.
+
+    Returns
+    -------
+    matplotlib Axes
+        The axes drawn on.
     """
     ax = _axes(ax)
     x = np.atleast_2d(np.asarray(x, float))

@@ -89,7 +89,9 @@ def _problems(path):
     errors = [(code, msg) for code, msg in result["errors"] if code in CHECKS]
     obj = _resolve(path)
     if inspect.isclass(obj) and _is_record(obj):
-        documented = {p.name.strip("*") for p in ClassDoc(obj)["Attributes"]}
+        doc = ClassDoc(obj)
+        documented = {name.strip(" *") for section in ("Parameters", "Attributes") for p in doc[section]
+                      for name in p.name.split(",")}  # 'z1, z2 : int' documents both
         missing = set(inspect.signature(obj).parameters) - documented
         errors = [(code, msg) for code, msg in errors if code != "PR01"]
         if missing:

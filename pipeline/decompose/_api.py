@@ -191,6 +191,10 @@ def decompose(x, method, *, n_components=4, random_state=None, backend="numba", 
         entropy, so results differ between calls. One library seed is
         derived per call and used for every signal of the batch, so a
         signal's components do not depend on the rest of the batch.
+    backend : {'numba', 'pyemd'}, default='numba'
+        Implementation of the EMD family: gearpipe's compiled kernels of
+        PyEMD's algorithm (the default; the first call compiles them) or
+        PyEMD itself. Ignored by ``'lmd'`` and ``'wpt'``.
     **options
         Method-specific options (unknown names raise ``ParameterError``):
 

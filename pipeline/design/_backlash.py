@@ -77,6 +77,18 @@ class BacklashOscillator:
     forcing: str = "error"
 
     def check(self):
+        """Check every parameter against its range.
+
+        Returns
+        -------
+        BacklashOscillator
+            ``self``.
+
+        Raises
+        ------
+        ParameterError
+            Naming the first parameter out of range.
+        """
         check_range("zeta", self.zeta, 0, 2)
         check_range("mean_force", self.mean_force, -10, 10)
         check_range("alternating_force", self.alternating_force, 0, 10)
@@ -225,11 +237,13 @@ def lyapunov_max(model, parameter, values, *, n_transient=300, n_periods=300, st
 
     Parameters
     ----------
-    model, parameter, values, n_transient, steps_per_period, x0, v0
+    model, parameter, values, n_transient
         As in :func:`bifurcation`.
     n_periods : int, default=300
         Excitation periods over which the growth of the tangent vector is
         averaged (renormalised once per period).
+    steps_per_period, x0, v0
+        As in :func:`bifurcation`.
 
     Returns
     -------

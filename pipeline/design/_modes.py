@@ -65,9 +65,17 @@ class LumpedModel:
 
     @property
     def parameters(self):
+        """Names of the stiffness parameters, in pattern order."""
         return tuple(self.patterns)
 
     def stiffness_matrix(self):
+        """The stiffness matrix K = sum_p values[p] * patterns[p].
+
+        Returns
+        -------
+        ndarray of shape (n_dof, n_dof)
+            Symmetric stiffness matrix.
+        """
         n = len(self.masses)
         K = np.zeros((n, n))
         for name, G in self.patterns.items():
@@ -75,7 +83,22 @@ class LumpedModel:
         return K
 
     def with_values(self, **values):
-        """A copy with some parameter values replaced."""
+        """A copy with some parameter values replaced.
+
+        Parameters
+        ----------
+        **values
+            New values by parameter name.
+
+        Returns
+        -------
+        LumpedModel
+
+        Raises
+        ------
+        ParameterError
+            If a name is not a parameter of the model.
+        """
         unknown = sorted(set(values) - set(self.patterns))
         if unknown:
             raise ParameterError(f"Unknown model parameter(s) {unknown}; the model has {list(self.patterns)}.")
@@ -108,7 +131,9 @@ def gear_train_model(pair, drive=None, *, mesh_stiffness_value=None):
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     drive : DriveTrain or None
+        Shaft, bearing and controller stiffness; None takes the defaults.
     mesh_stiffness_value : float or None
         Mean mesh stiffness in N/m.
 
@@ -163,7 +188,9 @@ def natural_frequencies(model, *, return_modes=False):
     Parameters
     ----------
     model : LumpedModel
+        The model.
     return_modes : bool, default=False
+        Also return the mass-normalised mode shapes.
 
     Returns
     -------
@@ -192,6 +219,7 @@ def modal_sensitivity(model, parameters=None, *, method="analytic", relative=Fal
     Parameters
     ----------
     model : LumpedModel
+        The model.
     parameters : sequence of str or None
         Parameter names (None: all).
     method : {'analytic', 'finite_difference'}, default='analytic'
@@ -244,6 +272,8 @@ class Correction:
         Per parameter: initial, corrected value and their ratio.
     nfev : int
         Eigen-solutions used (all starts).
+    results : list
+        The optimiser's result of each start (``scipy.optimize.OptimizeResult``).
     """
 
     model: LumpedModel
@@ -373,11 +403,13 @@ def particle_swarm(func, lower, upper, *, n_particles=30, n_iterations=100, iner
     lower, upper : ndarray of shape (n_dim,)
         The box.
     n_particles, n_iterations : int, default=30, 100
+        Swarm size and number of iterations.
     inertia : (float, float), default=(0.9, 0.4)
         (w_max, w_min).
     c1, c2 : float, default=2.0
         Cognitive and social acceleration.
     random_state : int, Generator or None, default=0
+        Seed of the random numbers: None, an int or a numpy.random.Generator.
 
     Returns
     -------

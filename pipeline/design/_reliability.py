@@ -61,6 +61,9 @@ class Reliability:
     sensitivities : pandas.DataFrame
         Per parameter: ``dR_dmean``, ``dR_dstd``, their standard errors, and
         the dimensionless ``std * dR_dmean`` and ``std * dR_dstd``.
+    info : dict
+        Settings of the estimate (for :func:`dynamic_reliability`: the
+        excitation frequencies, the margin and the modes counted).
     """
 
     reliability: float
@@ -173,6 +176,7 @@ def dynamic_reliability(model, distributions, excitation, *, n=2300, margin=0.1,
     modes : sequence of int or None
         Indices of the modes that count (None: all).
     random_state : int, Generator or None
+        Seed of the random numbers: None, an int or a numpy.random.Generator.
 
     Returns
     -------

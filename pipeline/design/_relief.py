@@ -40,6 +40,8 @@ class ReliefOptimum:
         One row per shape: amounts and lengths in um, objective, evaluations.
     loads : ndarray
         The loads of the search (N m).
+    results : dict
+        The optimiser's result per shape (``scipy.optimize.OptimizeResult``).
     """
 
     relief: PairRelief
@@ -84,6 +86,7 @@ def optimise_relief(pair, loads, *, objective="te_ptp", kinds=("linear", "parabo
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     loads : float or array_like of shape (n_loads,)
         Output torques in N m over which the criterion is averaged.
     objective : {'te_ptp', 'te_rms', 'acceleration_rms'}, default='te_ptp'

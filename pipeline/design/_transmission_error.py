@@ -48,6 +48,23 @@ class PairRelief:
     gear: TipRelief | None = None
 
     def check(self, pair):
+        """Check each side's relief against the pair (see :meth:`TipRelief.check`).
+
+        Parameters
+        ----------
+        pair : GearPair
+            The gear pair.
+
+        Returns
+        -------
+        PairRelief
+            ``self``.
+
+        Raises
+        ------
+        ParameterError
+            If a side is not a :class:`TipRelief` on that side, or is out of range.
+        """
         for name, which in (("pinion", self.pinion), ("gear", self.gear)):
             if which is None:
                 continue
@@ -57,7 +74,20 @@ class PairRelief:
         return self
 
     def deviation(self, pair, s):
-        """Profile deviation in m of a pair at line-of-action positions ``s`` (from T1)."""
+        """Profile deviation in m of a pair at line-of-action positions ``s`` (from T1).
+
+        Parameters
+        ----------
+        pair : GearPair
+            The gear pair.
+        s : array_like
+            Positions along the line of action in m, from T1.
+
+        Returns
+        -------
+        ndarray of the shape of ``s``
+            Sum of the pinion's and the gear's tip relief at ``s``, in m.
+        """
         out = np.zeros(np.shape(s))
         for which in (self.pinion, self.gear):
             if which is not None:
@@ -66,11 +96,29 @@ class PairRelief:
 
     @classmethod
     def from_vector(cls, x, kind="parabolic"):
-        """From ``[amount_pinion, length_pinion, amount_gear, length_gear]`` in m."""
+        """From ``[amount_pinion, length_pinion, amount_gear, length_gear]`` in m.
+
+        Parameters
+        ----------
+        x : array_like of shape (4,)
+            Amounts and lengths in m (the optimiser's vector).
+        kind : {'linear', 'parabolic'}, default='parabolic'
+            Shape of both reliefs.
+
+        Returns
+        -------
+        PairRelief
+        """
         a1, l1, a2, l2 = (float(v) for v in x)
         return cls(TipRelief(a1, l1, kind, "pinion"), TipRelief(a2, l2, kind, "gear"))
 
     def to_dict(self):
+        """The two reliefs as a dict (None for a side without relief).
+
+        Returns
+        -------
+        dict
+        """
         return {"pinion": None if self.pinion is None else asdict(self.pinion),
                 "gear": None if self.gear is None else asdict(self.gear)}
 
@@ -142,6 +190,7 @@ def transmission_error(pair, load, *, relief=None, kind="static", n_points=512, 
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     load : float or array_like of shape (n_loads,)
         Output torque on the gear in N m (as ``Case.load``); the mesh force
         is load / rb2.

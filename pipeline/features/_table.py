@@ -48,6 +48,16 @@ _USABLE = 0.4
 def feature_columns(table):
     """The feature columns of a feature table, in table order: the paper's 20 and the indicators present.
 
+    Parameters
+    ----------
+    table : DataFrame
+        A feature table (:func:`feature_table`).
+
+    Returns
+    -------
+    list of str
+        Column names.
+
     Raises
     ------
     ParameterError
@@ -62,7 +72,26 @@ def feature_columns(table):
 
 
 def family_columns(table, family):
-    """The columns of one feature family ('paper', 'indicators', 'sidebands', 'all') in a feature table."""
+    """The columns of one feature family ('paper', 'indicators', 'sidebands', 'all') in a feature table.
+
+    Parameters
+    ----------
+    table : DataFrame
+        A feature table.
+    family : {'paper', 'indicators', 'sidebands', 'all'}
+        The paper's 20 features, the gear condition indicators, only the
+        mean sideband ratios, or both families.
+
+    Returns
+    -------
+    list of str
+        Column names, in table order.
+
+    Raises
+    ------
+    ParameterError
+        If the table holds no column of the family.
+    """
     check_option("family", family, FEATURE_FAMILIES)
     cols = feature_columns(table)
     paper = [c for c in cols if c in FEATURE_NAMES]
@@ -75,7 +104,22 @@ def family_columns(table, family):
 
 
 def usable_harmonics(z, samples_per_rev, sidebands=_SIDEBANDS):
-    """Mesh harmonics k whose sidebands k z +- max(sidebands) lie below the anti-alias limit."""
+    """Mesh harmonics k whose sidebands k z +- max(sidebands) lie below the anti-alias limit.
+
+    Parameters
+    ----------
+    z : int
+        Tooth number of the monitored gear.
+    samples_per_rev : int
+        Angular samples per revolution of its shaft.
+    sidebands : sequence of int
+        Sideband orders that must fit around each harmonic.
+
+    Returns
+    -------
+    tuple of int
+        The usable harmonics, 1 first.
+    """
     top = _USABLE * samples_per_rev - max(sidebands)
     k = int(top // z)
     if k < 1:
@@ -144,7 +188,7 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         M8A, NA4, NB4, ER, SLF, SI and the four mean log sideband ratios of
         :func:`mean_sideband_ratios`); the four mean sideband ratios alone;
         or the paper's and the indicators together.
-    method, n_components, random_state, decompose_options
+    method, n_components, random_state
         The decomposition of the paper family (:func:`extract_features`).
     window, hop : int or None
         Window length and hop in samples (time domain); None for whole signals.
@@ -166,8 +210,8 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         What the paper family decomposes: the window, or the window with the
         TSA's mesh harmonics ('residual') or mesh harmonics and first
         sidebands ('difference') removed from every revolution.
-    channel, n_jobs, client, progress
-        As in :func:`extract_features`.
+    channel, n_jobs, client, progress, decompose_options
+        As in :func:`extract_features` (``decompose_options``: options of the decomposition).
     raw_statistics : bool, default=False
         Also the seven raw statistics of each window (columns
         :data:`gearpipe.models.RAW_STAT_COLUMNS`, for the plain baseline); not
@@ -250,6 +294,22 @@ def features_from_settings(batch, settings, *, n_jobs=1, progress=False):
     """The feature table of ``batch`` extracted with the recorded ``settings`` of another table.
 
     ``settings`` is a table's ``attrs['features']`` (or a fitted model's copy of it).
+
+    Parameters
+    ----------
+    batch : SignalBatch
+        Signals to extract.
+    settings : dict
+        Extraction settings (:func:`feature_settings`).
+    n_jobs : int, default=1
+        Worker processes.
+    progress : bool, default=False
+        Show a progress bar.
+
+    Returns
+    -------
+    DataFrame
+        The feature table, with ``settings`` in ``attrs['features']``.
     """
     keys = ("features", "method", "n_components", "random_state", "decompose_options", "window", "hop",
             "window_revs", "hop_revs", "samples_per_rev", "speed_source", "gear_teeth", "harmonics",

@@ -647,6 +647,28 @@ def auc_agrees(Xs1, Xr, shrinkage_auc, n_boot, alpha, rng, min_auc_shrinkage=0.5
     fold, reaches 0.5).  An effect that moves the MMD while a classifier
     still separates the two as well as before (a partial mimic: the issue's
     tip relief named TransmissionPath at AUC 0.997) does not agree.
+
+    Parameters
+    ----------
+    Xs1 : ndarray of shape (n_sim, n_features)
+        Features of the simulation with the calibrated effect.
+    Xr : ndarray of shape (n_real, n_features)
+        Features of the recording.
+    shrinkage_auc : float
+        Share of the domain AUC's excess over 0.5 that the effect removed (NaN if unknown).
+    n_boot : int
+        Bootstrap replicates of the AUC's interval.
+    alpha : float
+        The interval is the central 1 - alpha of the replicates.
+    rng : numpy.random.Generator
+        Random numbers of the bootstrap.
+    min_auc_shrinkage : float, default=0.5
+        Shrinkage that suffices on its own.
+
+    Returns
+    -------
+    bool
+        Whether the classifier agrees.
     """
     if np.isfinite(shrinkage_auc) and shrinkage_auc >= min_auc_shrinkage:
         return True
@@ -688,18 +710,18 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
         emulator keeps every earlier evaluation): the verdict rests on them,
         and a narrow basin (a resonance, integer parameters) often leaves the
         first fit short of the optimum.
-    min_auc_shrinkage : float, default=0.5
-        The domain AUC must agree (:func:`auc_agrees`): the effect removes at
-        least this share of the AUC's excess over 0.5, or leaves a simulation
-        the classifier cannot tell from the recording.
-    progress : callable, optional
-        Called with a line of text after every calibrated candidate.
     real_batch : SignalBatch, optional
         The recording whose features are ``real_features``; when given, each
         effect's :meth:`~gearpipe.gap.Effect.guess` from it starts the
         search (values in ``bounds``) or is fixed on the effect (e.g. the
         per-tooth error pattern that :class:`ToothProfileErrors` measures
         by demodulation: a random gear is another gear than the recording's).
+    min_auc_shrinkage : float, default=0.5
+        The domain AUC must agree (:func:`auc_agrees`): the effect removes at
+        least this share of the AUC's excess over 0.5, or leaves a simulation
+        the classifier cannot tell from the recording.
+    progress : callable, optional
+        Called with a line of text after every calibrated candidate.
     random_state : None, int or numpy.random.Generator, default=0
         Seed; every effect gets its own child seed, so adding a candidate does
         not change the others' first calibration.
@@ -833,7 +855,10 @@ def diagnose_effects(effects, sim_batch, real_features, *, feature_fn, measure="
                      min_shrinkage=0.5, alpha=0.05, real_batch=None, random_state=0):
     """Name the candidate effect that explains the gap, or say it is unexplained.
 
-    Parameters are those of :func:`rank_effects`.
+    Parameters
+    ----------
+    effects, sim_batch, real_features, feature_fn, measure, budget, n_boot, min_shrinkage, alpha, real_batch, random_state
+        As in :func:`rank_effects`.
 
     Returns
     -------

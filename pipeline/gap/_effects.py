@@ -576,6 +576,18 @@ class TransmissionPath(Effect):
 
         Level-free (both spectra normalised by their total power); ``{}`` for
         several resonances or when the sampling rates are unknown or differ.
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation the effect is to be added to.
+        real_batch : SignalBatch
+            The recording.
+
+        Returns
+        -------
+        dict
+            ``{name: value}`` of the guessed parameter, or ``{}``.
         """
         if np.ndim(self.frequency) != 0:
             return {}
@@ -835,6 +847,18 @@ class BearingTone(Effect):
 
         Level-free (both spectra normalised by their total power); ``{}`` when
         the sampling rates are unknown or differ.
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation the effect is to be added to.
+        real_batch : SignalBatch
+            The recording.
+
+        Returns
+        -------
+        dict
+            ``{name: value}`` of the guessed parameter, or ``{}``.
         """
         f = _excess_frequency(sim_batch, real_batch, *self.bounds["resonance_hz"])
         return {} if f is None else {"resonance_hz": f}

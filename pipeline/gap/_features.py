@@ -196,10 +196,12 @@ def gap_bands(z1, *, n_harmonics=3, sideband_orders=(1, 2, 3), width=0.5, top=10
     ----------
     z1 : float
         Mesh order.
-    n_harmonics, sideband_orders, width, n_floor_bands
+    n_harmonics, sideband_orders, width
         As in :func:`gap_features`.
     top : float, default=102.4
         Highest order (``0.4 * samples_per_rev``).
+    n_floor_bands
+        As in :func:`gap_features`.
 
     Returns
     -------

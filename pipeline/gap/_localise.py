@@ -203,6 +203,7 @@ def localise_bands(sim_spectra, real_spectra, orders, bands, *, z1, hz_per_order
     alpha : float, default=0.05
         The intervals of all bands together cover ``1 - alpha``.
     random_state : None, int or numpy.random.Generator
+        Seed of the random numbers: None, an int or a numpy.random.Generator.
 
     Returns
     -------

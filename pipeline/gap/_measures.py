@@ -36,7 +36,17 @@ _MIN_SAMPLES_POWER = 10
 
 
 class MMDResult(NamedTuple):
-    """Result of :func:`mmd_test`: unbiased MMD², permutation p-value, RBF bandwidth."""
+    """Result of :func:`mmd_test`: unbiased MMD², permutation p-value, RBF bandwidth.
+
+    Attributes
+    ----------
+    statistic : float
+        Unbiased MMD² estimate.
+    pvalue : float
+        Permutation p-value.
+    bandwidth : float
+        RBF kernel bandwidth (median heuristic).
+    """
 
     statistic: float
     pvalue: float
@@ -44,7 +54,15 @@ class MMDResult(NamedTuple):
 
 
 class DomainAUCResult(NamedTuple):
-    """Result of :func:`domain_classifier_auc`: out-of-fold AUC and the per-fold AUCs."""
+    """Result of :func:`domain_classifier_auc`: out-of-fold AUC and the per-fold AUCs.
+
+    Attributes
+    ----------
+    auc : float
+        ROC AUC of the pooled out-of-fold scores.
+    fold_aucs : ndarray of shape (n_folds,)
+        AUC of each fold.
+    """
 
     auc: float
     fold_aucs: np.ndarray
@@ -575,6 +593,7 @@ def classifier_gap(Xs, ys, Xr, yr, *, groups_real=None, n_boot=100, alpha=0.05, 
     alpha : float, default=0.05
         The interval covers ``1 - alpha``.
     random_state : None, int or numpy.random.Generator
+        Seed of the random numbers: None, an int or a numpy.random.Generator.
 
     Returns
     -------

@@ -803,6 +803,7 @@ def write_report(diagnosis, out_dir, *, overwrite=False, title=None):
     Parameters
     ----------
     diagnosis : GapDiagnosis
+        The result of :func:`diagnose_gap`.
     out_dir : str or Path
         Target folder; it must not exist unless ``overwrite`` is True.
     overwrite : bool, default=False
@@ -851,9 +852,11 @@ def log_report(diagnosis, tracker, *, run_name="gap-diagnose", params=None, tags
     Parameters
     ----------
     diagnosis : GapDiagnosis
+        The result of :func:`diagnose_gap`.
     tracker : Tracker
         Where the run goes.
     run_name : str, default='gap-diagnose'
+        Name of the run.
     params : dict, optional
         Extra run parameters (e.g. the dataset paths), logged with the
         diagnosis settings (which they override).

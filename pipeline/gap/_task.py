@@ -27,7 +27,15 @@ __all__ = ["Compatibility", "check_compatible", "task_gap"]
 
 
 class Compatibility(NamedTuple):
-    """Result of :func:`check_compatible`: the classes and conditions both tables hold (sorted)."""
+    """Result of :func:`check_compatible`: the classes and conditions both tables hold (sorted).
+
+    Attributes
+    ----------
+    classes : list
+        Class labels present in both tables.
+    conditions : list
+        Operating conditions present in both tables.
+    """
 
     classes: list
     conditions: list

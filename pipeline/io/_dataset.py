@@ -84,14 +84,27 @@ class SignalBatch:
 
     @property
     def n_signals(self):
+        """Number of signals (rows of ``meta``)."""
         return self.signals.shape[0]
 
     @property
     def n_samples(self):
+        """Samples per signal."""
         return self.signals.shape[-1]
 
     def validate(self, source="SignalBatch"):
-        """Check shapes, dtypes and required columns; raise naming what is wrong."""
+        """Check shapes, dtypes and required columns; raise naming what is wrong.
+
+        Parameters
+        ----------
+        source : str, default='SignalBatch'
+            What to name in the message (a file, a loader).
+
+        Raises
+        ------
+        DataFormatError
+            Naming the first problem found.
+        """
         sig = self.signals
         if not isinstance(sig, np.ndarray) or sig.ndim not in (2, 3):
             shape = getattr(sig, "shape", None)
@@ -127,7 +140,18 @@ class SignalBatch:
             raise DataFormatError(f"{source}: 'tach' has {len(self.tach)} entries for {sig.shape[0]} signals.")
 
     def subset(self, index):
-        """Return the batch restricted to the signals at integer positions ``index``."""
+        """Return the batch restricted to the signals at integer positions ``index``.
+
+        Parameters
+        ----------
+        index : array_like of int or bool
+            Positions, or a boolean mask of length ``n_signals``.
+
+        Returns
+        -------
+        SignalBatch
+            A new batch (metadata re-indexed from 0).
+        """
         index = np.asarray(index)
         if index.dtype == bool:
             index = np.flatnonzero(index)
@@ -180,6 +204,25 @@ def check_dataset_target(path, overwrite=False, *, option="--out"):
 
     A non-folder at ``path`` is refused even with ``overwrite``, and so is a
     non-empty folder that is not a gearpipe dataset.
+
+    Parameters
+    ----------
+    path : str or Path
+        Intended dataset folder.
+    overwrite : bool, default=False
+        Whether an existing dataset there may be replaced.
+    option : str, default='--out'
+        Name of the option or parameter to quote in the message.
+
+    Returns
+    -------
+    Path
+        The target path.
+
+    Raises
+    ------
+    FileExistsError, ParameterError
+        If ``path`` cannot be written as a dataset.
     """
     return check_folder_target(path, overwrite, option=option, kind="dataset", is_kind=_is_dataset)
 
@@ -195,6 +238,7 @@ def write_dataset(batch, path, *, overwrite=False):
     Parameters
     ----------
     batch : SignalBatch
+        The signals and their metadata.
     path : str or Path
         Target directory; it must not exist unless ``overwrite`` is True.
     overwrite : bool, default=False

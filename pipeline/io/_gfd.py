@@ -280,10 +280,12 @@ def import_gfd(root, out_dir, *, fs, channels=("a1",), loads=None, faults=("heal
         The dataset directory to write (atomically).
     fs : float or None
         Sampling rate in Hz, or ``None`` when unknown (see :func:`read_gfd`).
-    channels, loads, faults, window, hop, progress
+    channels, loads, faults, window, hop
         As in :func:`read_gfd`.
     overwrite : bool, default=False
         Replace an existing dataset at ``out_dir``.
+    progress : bool, default=False
+        As in :func:`read_gfd`.
 
     Returns
     -------

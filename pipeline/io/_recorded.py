@@ -180,6 +180,7 @@ def read_manifest(manifest_path):
     Parameters
     ----------
     manifest_path : str or Path
+        The manifest file; relative paths in it are taken from its folder.
 
     Returns
     -------

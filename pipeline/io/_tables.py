@@ -67,6 +67,7 @@ def write_table(df, path, *, overwrite=False):
     Parameters
     ----------
     df : pandas.DataFrame
+        The feature table; its ``attrs`` (extraction settings) go in a sidecar file.
     path : str or Path
         Target file; its extension picks the format.
     overwrite : bool, default=False
@@ -149,6 +150,16 @@ def _read_sidecar(path):
 
 def read_table(path):
     """Read a feature table written by :func:`write_table` (Parquet or CSV).
+
+    Parameters
+    ----------
+    path : str or Path
+        The table file; its suffix gives the format.
+
+    Returns
+    -------
+    DataFrame
+        The table, with its settings in ``attrs``.
 
     Raises
     ------

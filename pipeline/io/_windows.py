@@ -141,6 +141,7 @@ def concat_batches(batches):
     Parameters
     ----------
     batches : sequence of SignalBatch
+        Batches with the same sampling rate, channels and samples per signal.
 
     Returns
     -------

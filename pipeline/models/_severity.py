@@ -145,6 +145,28 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         return _columns(X, cols or list(CONDITION_COLUMNS), f"SeverityFeatures.{what}").to_numpy()
 
     def fit(self, X, y=None):
+        """Learn the feature scaling, the condition correction and the condition ranges.
+
+        Parameters
+        ----------
+        X : DataFrame of shape (n_samples, n_columns)
+            A feature table: feature columns, and the condition columns that
+            the projection and ``condition_columns`` need.
+        y : array_like of shape (n_samples,) or None, default=None
+            Class labels; required by every projection but 'none'.
+
+        Returns
+        -------
+        SeverityFeatures
+            ``self``, fitted.
+
+        Raises
+        ------
+        ParameterError
+            If a projection is asked for without labels.
+        DataFormatError
+            If a column that is needed is missing.
+        """
         name = _projection_name(self.projection)
         self.feature_columns_ = (list(self.feature_columns) if self.feature_columns is not None
                                  else feature_columns(X))
@@ -180,6 +202,18 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X):
+        """Scale, correct for the condition and append the scaled conditions.
+
+        Parameters
+        ----------
+        X : DataFrame of shape (n_samples, n_columns)
+            A feature table with the columns used in ``fit``.
+
+        Returns
+        -------
+        ndarray of shape (n_samples, n_out)
+            The features, then the conditions; ``n_out = len(columns_)``.
+        """
         check_is_fitted(self, "columns_")
         feats = self.feature_scaler_.transform(_columns(X, self.feature_columns_, "SeverityFeatures.transform"))
         if isinstance(self.projection_, ConditionRegression):
@@ -203,6 +237,18 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         return np.hstack(parts)
 
     def get_feature_names_out(self, input_features=None):
+        """Names of the output columns: the feature columns, then the condition columns.
+
+        Parameters
+        ----------
+        input_features : None
+            Ignored (the names come from ``fit``); present for scikit-learn.
+
+        Returns
+        -------
+        ndarray of str
+            ``columns_``.
+        """
         check_is_fitted(self, "columns_")
         return np.asarray(self.columns_, dtype=object)
 
@@ -212,6 +258,10 @@ def make_severity_pipeline(classifier="rf", *, projection="none", conditions=Fal
                            condition_ranges=None):
     """The whole learning half as an sklearn Pipeline: features -> condition correction -> classifier.
 
+    The defaults are :data:`DEFAULT_SEVERITY`, the configuration that won the
+    cross-condition suite (``benchmarks/new_conditions.py``); the seed
+    paper's chain is ``make_severity_pipeline('elm', projection='nap', conditions=True)``.
+
     Parameters
     ----------
     classifier : str or estimator, default='rf'
@@ -220,10 +270,6 @@ def make_severity_pipeline(classifier="rf", *, projection="none", conditions=Fal
         How the working condition is removed from the features (see :class:`SeverityFeatures`).
     conditions : bool, default=False
         Append the operating condition (speed_hz, load), scaled by its physical range.
-
-    The defaults are :data:`DEFAULT_SEVERITY`, the configuration that won the
-    cross-condition suite (``benchmarks/new_conditions.py``); the seed
-    paper's chain is ``make_severity_pipeline('elm', projection='nap', conditions=True)``.
     random_state : int or None
         Seed of the classifier.
     classifier_params : dict or None
@@ -250,7 +296,22 @@ def make_severity_pipeline(classifier="rf", *, projection="none", conditions=Fal
 
 
 def severity_fit_params(pipe, table, *, groups="recording_id"):
-    """Fit parameters routed to the classifier: recording ids for early stopping by group."""
+    """Fit parameters routed to the classifier: recording ids for early stopping by group.
+
+    Parameters
+    ----------
+    pipe : Pipeline
+        The severity pipeline (:func:`make_severity_pipeline`).
+    table : DataFrame
+        The training table.
+    groups : str, default='recording_id'
+        Column whose values group the windows (the validation split keeps groups whole).
+
+    Returns
+    -------
+    dict
+        Keyword arguments for ``pipe.fit`` (empty when the classifier takes none).
+    """
     import inspect
 
     steps = getattr(pipe, "named_steps", {})

@@ -70,6 +70,27 @@ class ConditionRegression(TransformerMixin, BaseEstimator):
         self.ridge = ridge
 
     def fit(self, X, y, *, conditions):
+        """Fit the slopes of the features on the operating condition.
+
+        Parameters
+        ----------
+        X : array_like of shape (n_samples, n_features)
+            Scaled features.
+        y : array_like of shape (n_samples,)
+            Class labels (slopes are fitted within classes, or on the healthy class).
+        conditions : array_like of shape (n_samples,) or (n_samples, n_conditions)
+            Operating condition of each row (e.g. speed in Hz, load).
+
+        Returns
+        -------
+        ConditionRegression
+            ``self``, fitted.
+
+        Raises
+        ------
+        ParameterError
+            If ``reference='healthy'`` and the healthy class has too few rows.
+        """
         check_option("reference", self.reference, ("within-class", "healthy"))
         X = np.asarray(X, dtype=np.float64)
         y = np.asarray(y)
@@ -105,6 +126,20 @@ class ConditionRegression(TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X, *, conditions):
+        """Remove the fitted condition trend: ``X - (C - c_mean_) @ coef_``.
+
+        Parameters
+        ----------
+        X : array_like of shape (n_samples, n_features)
+            Scaled features.
+        conditions : array_like of shape (n_samples,) or (n_samples, n_conditions)
+            Operating condition of each row.
+
+        Returns
+        -------
+        ndarray of shape (n_samples, n_features)
+            Features at the mean training condition.
+        """
         check_is_fitted(self, "coef_")
         X = np.asarray(X, dtype=np.float64)
         C = _as_2d(conditions, "conditions", X.shape[0])
@@ -143,6 +178,27 @@ class HealthyReference(TransformerMixin, BaseEstimator):
         self.scale = scale
 
     def fit(self, X, y, *, groups):
+        """Learn each training condition's healthy mean and the pooled healthy spread.
+
+        Parameters
+        ----------
+        X : array_like of shape (n_samples, n_features)
+            Scaled features.
+        y : array_like of shape (n_samples,)
+            Class labels.
+        groups : array_like of shape (n_samples,)
+            Operating condition of each row.
+
+        Returns
+        -------
+        HealthyReference
+            ``self``, fitted.
+
+        Raises
+        ------
+        ParameterError
+            If no row is of the healthy class.
+        """
         X = np.asarray(X, dtype=np.float64)
         y, groups = np.asarray(y), np.asarray(groups).astype(str)
         self.means_ = {}
@@ -163,6 +219,28 @@ class HealthyReference(TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X, *, groups, reference=None):
+        """Subtract each row's condition reference and divide by the healthy spread.
+
+        Parameters
+        ----------
+        X : array_like of shape (n_samples, n_features)
+            Scaled features.
+        groups : array_like of shape (n_samples,)
+            Operating condition of each row.
+        reference : array_like of bool, shape (n_samples,), or None
+            Rows that are healthy references of their condition; they set the
+            reference of that condition (required at a condition not seen in ``fit``).
+
+        Returns
+        -------
+        ndarray of shape (n_samples, n_features)
+            Features relative to the healthy state at their condition.
+
+        Raises
+        ------
+        ParameterError
+            If a condition has neither training nor reference rows.
+        """
         check_is_fitted(self, "means_")
         X = np.asarray(X, dtype=np.float64)
         groups = np.asarray(groups).astype(str)

@@ -48,6 +48,7 @@ def demo_signals(
     scatter : float, default=0.05
         Relative standard deviation of A and f_n between sets.
     random_state : int, Generator or None, default=0
+        Seed of the random numbers: None, an int or a numpy.random.Generator.
 
     Returns
     -------

@@ -127,6 +127,12 @@ class DriveTrain:
     control_damping_ratio: float = 0.7
 
     def to_dict(self):
+        """The drive train's parameters as a dict.
+
+        Returns
+        -------
+        dict
+        """
         return asdict(self)
 
 
@@ -141,7 +147,9 @@ class Case:
     load : profile, float or dict
         Output torque on the load in N m.
     fault : RootCrack, Spall, ToothChip or None
+        Fault on pinion tooth 0 (None: healthy).
     relief : TipRelief or None
+        Tip relief of the pair (None: unmodified profiles).
     phase : float, default=0
         Pinion angle in rad at t = 0 (tooth 0 enters contact at angle 0).
     stiffness_scale : float, default=1
@@ -254,6 +262,7 @@ def build_system(pair, model, drive, sensor="pinion"):
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     model : {'1dof', '2dof-torsion', '4dof', '6dof', '8dof'}
     drive : DriveTrain
     sensor : str, default='pinion'
@@ -366,9 +375,11 @@ def natural_frequencies(pair, model="6dof", drive=None, k_mesh=None):
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     model : str, default='6dof'
         One of :data:`MODELS`.
     drive : DriveTrain or None
+        Shaft, bearing and controller stiffness; None takes the defaults.
     k_mesh : float or None
         Mesh stiffness in N/m; None takes the mean potential-energy stiffness.
 
@@ -879,6 +890,24 @@ def simulate_reference(pair, case, *, fs, n_samples, model="6dof", drive=None, d
     Slow; for verifying :func:`simulate_gear_vibration`.  Returns a
     :class:`GearVibration` with one signal (with its ``state`` and, with
     ``friction``, its ``friction_force``).
+
+    Parameters
+    ----------
+    pair : GearPair
+        The gear pair.
+    case : Case
+        The one signal's condition and fault.
+    fs, n_samples, model, drive, damping, backlash, sensor, warmup, n_per_mesh, transition, stiffness, n_harmonics, friction, lubricant
+        As in :func:`simulate_gear_vibration`.
+    rtol, atol : float, default=1e-10, 1e-14
+        Relative and absolute tolerance of the integrator.
+    method : str, default='DOP853'
+        ``solve_ivp`` method.
+
+    Returns
+    -------
+    GearVibration
+        One signal.
     """
     from scipy.integrate import solve_ivp
 

@@ -21,6 +21,18 @@ def max_crack_depth(pair, crack_angle_deg=45.0):
 
     The crack starts where the involute meets the base (or root) circle and
     runs at ``crack_angle_deg`` to the tooth centreline (Wu, Zuo & Parey 2008).
+
+    Parameters
+    ----------
+    pair : GearPair
+        The gear pair (pinion geometry).
+    crack_angle_deg : float, default=45
+        Angle between the crack and the tooth centreline in degrees.
+
+    Returns
+    -------
+    float
+        Crack depth in m.
     """
     from ._mesh_stiffness import _tooth_profile_start  # local: avoids an import cycle
 
@@ -59,9 +71,27 @@ class RootCrack:
 
     @property
     def severity_value(self):
+        """Crack depth in mm (the size in the dataset's ``severity_value`` column)."""
         return self.depth * 1e3
 
     def check(self, pair):
+        """Check the crack against the pair's geometry.
+
+        Parameters
+        ----------
+        pair : GearPair
+            The gear pair; the depth is limited by :func:`max_crack_depth`.
+
+        Returns
+        -------
+        RootCrack
+            ``self``.
+
+        Raises
+        ------
+        ParameterError
+            If the depth, angle or extent is out of range.
+        """
         check_range("angle_deg", self.angle_deg, 10, 80, unit="deg")
         check_range("extent", self.extent, 0, 1, low_inclusive=False)
         qmax = max_crack_depth(pair, self.angle_deg)
@@ -100,9 +130,27 @@ class Spall:
 
     @property
     def severity_value(self):
+        """Spall area in mm^2."""
         return self.width * self.length * 1e6
 
     def check(self, pair):
+        """Check the spall against the pair's face width and active profile.
+
+        Parameters
+        ----------
+        pair : GearPair
+            The gear pair.
+
+        Returns
+        -------
+        Spall
+            ``self``.
+
+        Raises
+        ------
+        ParameterError
+            If the width, length or centre is out of range.
+        """
         check_range("width", self.width, 0, pair.face_width, unit="m")
         active = pair.end_of_contact - pair.start_of_contact
         check_range("length", self.length, 0, active, unit="m")
@@ -138,9 +186,27 @@ class ToothChip:
 
     @property
     def severity_value(self):
+        """Lost profile length in mm."""
         return self.lost_length * 1e3
 
     def check(self, pair):
+        """Check the chip against the pair's active profile.
+
+        Parameters
+        ----------
+        pair : GearPair
+            The gear pair.
+
+        Returns
+        -------
+        ToothChip
+            ``self``.
+
+        Raises
+        ------
+        ParameterError
+            If the lost length or the width fraction is out of range.
+        """
         active = pair.end_of_contact - pair.start_of_contact
         check_range("lost_length", self.lost_length, 0, active, unit="m")
         check_range("width_fraction", self.width_fraction, 0, 1, low_inclusive=False)
@@ -169,6 +235,23 @@ class TipRelief:
     on: str = "both"
 
     def check(self, pair):
+        """Check the relief against the pair's active profile.
+
+        Parameters
+        ----------
+        pair : GearPair
+            The gear pair.
+
+        Returns
+        -------
+        TipRelief
+            ``self``.
+
+        Raises
+        ------
+        ParameterError
+            If the amount, length, kind or side is not allowed.
+        """
         check_range("amount", self.amount, 0, 2e-4, unit="m")
         active = pair.end_of_contact - pair.start_of_contact
         check_range("length", self.length, 0, active / 2, low_inclusive=False, unit="m")
@@ -177,7 +260,20 @@ class TipRelief:
         return self
 
     def deviation(self, pair, s):
-        """Profile deviation e in m of a pair at line-of-action positions ``s`` (from T1)."""
+        """Profile deviation e in m of a pair at line-of-action positions ``s`` (from T1).
+
+        Parameters
+        ----------
+        pair : GearPair
+            The gear pair.
+        s : array_like
+            Positions along the line of action in m, measured from T1.
+
+        Returns
+        -------
+        ndarray of the shape of ``s``
+            Deviation in m (the relief of pinion tip plus gear tip).
+        """
         n = 1 if self.kind == "linear" else 2
         s = np.asarray(s, float)
         e = np.zeros_like(s)
@@ -190,6 +286,12 @@ class TipRelief:
         return e
 
     def to_dict(self):
+        """The relief's parameters as a dict.
+
+        Returns
+        -------
+        dict
+        """
         return asdict(self)
 
 
@@ -202,11 +304,17 @@ def make_fault(fault_type, pair, size_fraction, **options):
     Parameters
     ----------
     fault_type : {'healthy', 'crack', 'spall', 'chip'}
+        Kind of fault (a key of :data:`FAULT_TYPES`).
     pair : GearPair
+        The gear pair whose geometry bounds the fault.
     size_fraction : float
         0 is healthy; 1 is the largest fault the model supports (a crack
         reaching the centreline, a spall over the full width, a tooth broken
         over its whole active profile).
+    **options
+        Shape options of the fault: ``angle_deg`` and ``extent`` for a crack,
+        ``length_fraction`` (of the active profile, default 0.3) and ``center``
+        for a spall, ``width_fraction`` for a chip.
 
     Returns
     -------

@@ -40,6 +40,18 @@ def load_config(path=None, **overrides):
     """Read a JSON configuration over the defaults and apply ``overrides``.
 
     Unknown keys raise, so that a misspelt option is never silently ignored.
+
+    Parameters
+    ----------
+    path : str, Path or None, default=None
+        A JSON file of configuration keys; None takes the defaults alone.
+    **overrides
+        Keys that replace those of the file (same names as in the file).
+
+    Returns
+    -------
+    dict
+        The complete configuration (:func:`default_config` updated).
     """
     config = default_config()
     if path is not None:
@@ -348,6 +360,23 @@ def _simulate_chunk(cases, start, pair, drive, config, substeps, progress=None):
 
 
 def generate_dataset(out, config=None, *, overwrite=False, progress=True):
-    """Simulate ``config`` and write the dataset to ``out`` atomically; return its path."""
+    """Simulate ``config`` and write the dataset to ``out`` atomically; return its path.
+
+    Parameters
+    ----------
+    out : str or Path
+        Dataset folder to write (see :func:`gearpipe.io.write_dataset`).
+    config : dict or None, default=None
+        Configuration as from :func:`load_config`; None takes the defaults.
+    overwrite : bool, default=False
+        Replace an existing dataset at ``out``.
+    progress : bool, default=True
+        Show a progress bar.
+
+    Returns
+    -------
+    Path
+        The dataset folder.
+    """
     batch = generate_batch(config, progress=progress)
     return write_dataset(batch, out, overwrite=overwrite)

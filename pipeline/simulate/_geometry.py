@@ -98,49 +98,69 @@ class GearPair:
     # --- radii -------------------------------------------------------------
     @property
     def pressure_angle(self):
+        """Pressure angle in rad."""
         return np.deg2rad(self.pressure_angle_deg)
 
     @property
     def pitch_radius1(self):
+        """Pitch radius of the pinion, m z1 / 2, in m."""
         return self.module * self.z1 / 2
 
     @property
     def pitch_radius2(self):
+        """Pitch radius of the gear, m z2 / 2, in m."""
         return self.module * self.z2 / 2
 
     @property
     def base_radius1(self):
-        """rb = m z cos(a) / 2."""
+        """Base radius of the pinion, rb = m z cos(a) / 2, in m."""
         return self.pitch_radius1 * np.cos(self.pressure_angle)
 
     @property
     def base_radius2(self):
+        """Base radius of the gear in m."""
         return self.pitch_radius2 * np.cos(self.pressure_angle)
 
     @property
     def addendum_radius1(self):
+        """Tip (addendum) radius of the pinion, pitch radius + m, in m."""
         return self.pitch_radius1 + self.module
 
     @property
     def addendum_radius2(self):
+        """Tip (addendum) radius of the gear in m."""
         return self.pitch_radius2 + self.module
 
     @property
     def root_radius1(self):
+        """Root radius of the pinion, pitch radius - 1.25 m, in m."""
         return self.pitch_radius1 - 1.25 * self.module
 
     @property
     def root_radius2(self):
+        """Root radius of the gear in m."""
         return self.pitch_radius2 - 1.25 * self.module
 
     def bore_radius(self, which):
-        """Bore radius of gear 1 or 2 in m (0.4 r_root unless given)."""
+        """Bore radius of gear 1 or 2 in m (0.4 r_root unless given).
+
+        Parameters
+        ----------
+        which : {1, 2}
+            1 for the pinion, 2 for the gear.
+
+        Returns
+        -------
+        float
+            Radius in m.
+        """
         r = self.bore_radius1 if which == 1 else self.bore_radius2
         rf = self.root_radius1 if which == 1 else self.root_radius2
         return 0.4 * rf if r is None else r
 
     @property
     def center_distance(self):
+        """Centre distance m (z1 + z2) / 2 in m."""
         return self.module * (self.z1 + self.z2) / 2
 
     @property
@@ -180,7 +200,18 @@ class GearPair:
         return float(num / (np.pi * self.module * np.cos(self.pressure_angle)))
 
     def half_base_tooth_angle(self, which):
-        """Half tooth angle on the base circle, a2 = pi/(2z) + inv(a0), of gear 1 or 2."""
+        """Half tooth angle on the base circle, a2 = pi/(2z) + inv(a0), of gear 1 or 2.
+
+        Parameters
+        ----------
+        which : {1, 2}
+            1 for the pinion, 2 for the gear.
+
+        Returns
+        -------
+        float
+            Angle in rad.
+        """
         z = self.z1 if which == 1 else self.z2
         return np.pi / (2 * z) + involute(self.pressure_angle)
 
@@ -191,10 +222,27 @@ class GearPair:
         return j1 * j2 / (j1 * self.base_radius2**2 + j2 * self.base_radius1**2)
 
     def to_dict(self):
+        """The pair's parameters as a dict (JSON-serialisable; :meth:`from_dict` reads it back).
+
+        Returns
+        -------
+        dict
+        """
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d):
+        """Build a pair from a dict of parameters, refusing unknown keys.
+
+        Parameters
+        ----------
+        d : dict
+            Parameters by name, as written by :meth:`to_dict`; missing ones keep their defaults.
+
+        Returns
+        -------
+        GearPair
+        """
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:

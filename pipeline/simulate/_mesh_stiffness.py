@@ -61,7 +61,20 @@ _FILLET_COEFFS = np.array([
 
 
 def hertzian_stiffness(pair, width=None):
-    """Hertzian contact stiffness kh = pi E L / (4 (1 - nu^2)) in N/m."""
+    """Hertzian contact stiffness kh = pi E L / (4 (1 - nu^2)) in N/m.
+
+    Parameters
+    ----------
+    pair : GearPair
+        The gear pair (Young's modulus E and Poisson's ratio nu).
+    width : float or None, default=None
+        Contact width L in m; None takes the face width.
+
+    Returns
+    -------
+    float
+        Stiffness in N/m.
+    """
     width = pair.face_width if width is None else width
     return np.pi * pair.youngs_modulus * width / (4 * (1 - pair.poisson**2))
 
@@ -179,6 +192,7 @@ def tooth_pair_stiffness(pair, angle, *, fault=None):
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     angle : array_like
         Pinion rotation in rad since this pair entered contact; the pair is in
         contact for 0 <= angle < eps * 2 pi / z1.
@@ -239,6 +253,7 @@ def mesh_stiffness(pair, theta, *, fault=None, method="potential_energy", n_harm
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     theta : array_like
         Pinion rotation angle in rad; theta = 0 when pinion tooth 0 (the
         faulted one) enters contact.  Any shape.
@@ -281,7 +296,20 @@ def mesh_stiffness(pair, theta, *, fault=None, method="potential_energy", n_harm
 
 
 def single_double_stiffness(pair, n=2048):
-    """Mean potential-energy stiffness over the single- and the double-pair zones (N/m)."""
+    """Mean potential-energy stiffness over the single- and the double-pair zones (N/m).
+
+    Parameters
+    ----------
+    pair : GearPair
+        The (healthy) gear pair.
+    n : int, default=2048
+        Points per mesh period.
+
+    Returns
+    -------
+    k_single, k_double : float
+        Mean stiffness in N/m over the single- and the double-contact zones.
+    """
     step = 2 * np.pi / pair.z1
     u = (np.arange(n) + 0.5) * step / n
     k = mesh_stiffness(pair, u)
@@ -344,7 +372,20 @@ def fit_fourier_series(values, n_harmonics):
 
 
 def fourier_series(phase, coeffs):
-    """Evaluate k0 + sum a_i cos(i phase) + b_i sin(i phase) (see :func:`fit_fourier_series`)."""
+    """Evaluate k0 + sum a_i cos(i phase) + b_i sin(i phase) (see :func:`fit_fourier_series`).
+
+    Parameters
+    ----------
+    phase : array_like
+        Mesh phase in rad (2 pi per mesh period).
+    coeffs : array_like of shape (2 n_harmonics + 1,)
+        ``[k0, a1, b1, a2, b2, ...]`` as returned by :func:`fit_fourier_series`.
+
+    Returns
+    -------
+    ndarray of the shape of ``phase``
+        The series.
+    """
     phase = np.asarray(phase, float)
     out = np.full(phase.shape, coeffs[0], dtype=float)
     for i in range(1, (len(coeffs) - 1) // 2 + 1):
@@ -359,6 +400,7 @@ def mesh_tables(pair, *, fault=None, relief=None, n_per_mesh=512, method="potent
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     fault : RootCrack, Spall, ToothChip or None
         Fault on pinion tooth 0.
     relief : TipRelief or None

@@ -16,9 +16,95 @@ __all__ = ["Constant", "Ramp", "SineRipple", "Tabulated", "profile_from_dict"]
 
 
 class _Profile:
+    """What every profile does; a profile's own methods take these docstrings."""
+
     kind = ""
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for name, method in vars(cls).items():  # one description of the contract, not four copies
+            base = getattr(_Profile, name, None)
+            if callable(method) and not method.__doc__ and base is not None and base.__doc__:
+                method.__doc__ = base.__doc__
+
+    def value(self, t):
+        """Value at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like
+            Times in s.
+
+        Returns
+        -------
+        ndarray of the shape of ``t``
+            Speed in Hz or load in N m.
+        """
+        raise NotImplementedError
+
+    def integral(self, t):
+        """Time integral from 0 to ``t`` (for a speed, the shaft angle in revolutions).
+
+        Parameters
+        ----------
+        t : array_like
+            Times in s.
+
+        Returns
+        -------
+        ndarray of the shape of ``t``
+            Integral of the value over [0, t].
+        """
+        raise NotImplementedError
+
+    def derivative(self, t):
+        """Time derivative at ``t`` (for a speed, the angular acceleration in Hz/s).
+
+        Parameters
+        ----------
+        t : array_like
+            Times in s.
+
+        Returns
+        -------
+        ndarray of the shape of ``t``
+            Rate of change of the value per second.
+        """
+        raise NotImplementedError
+
+    def scaled(self, factor):
+        """The same profile with its values multiplied by ``factor``.
+
+        Parameters
+        ----------
+        factor : float
+            Scale factor (times are not scaled).
+
+        Returns
+        -------
+        profile
+            A new profile of the same kind.
+        """
+        raise NotImplementedError
+
+    def label(self):
+        """A short text naming the profile, used in condition names (``'30'``, ``'ramp20-40'``).
+
+        Returns
+        -------
+        str
+            The label.
+        """
+        raise NotImplementedError
+
     def to_dict(self):
+        """The profile as ``{'kind': ..., **parameters}`` (the input of :func:`profile_from_dict`).
+
+        Returns
+        -------
+        dict
+            JSON-serialisable description.
+        """
         d = {"kind": self.kind}
         d.update({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(self).items()})
         return d
@@ -43,7 +129,13 @@ class _Profile:
 
 @dataclass(frozen=True)
 class Constant(_Profile):
-    """A constant value."""
+    """A constant value.
+
+    Parameters
+    ----------
+    level : float
+        The value (speed in Hz or load in N m).
+    """
 
     level: float
 
@@ -73,6 +165,17 @@ class Ramp(_Profile):
     """Linear change from ``start`` to ``end`` over [t_start, t_end], constant outside.
 
     A run-up has end > start, a coast-down end < start.
+
+    Parameters
+    ----------
+    start : float
+        Value up to ``t_start``.
+    end : float
+        Value from ``t_end`` on.
+    t_end : float
+        End of the ramp in s.
+    t_start : float, default=0
+        Start of the ramp in s.
     """
 
     start: float
@@ -117,7 +220,19 @@ class Ramp(_Profile):
 
 @dataclass(frozen=True)
 class SineRipple(_Profile):
-    """mean + amplitude * sin(2 pi frequency t + phase)."""
+    """A sinusoidal ripple: mean + amplitude * sin(2 pi frequency t + phase).
+
+    Parameters
+    ----------
+    mean : float
+        Mean value.
+    amplitude : float
+        Ripple amplitude, in the unit of the value.
+    frequency : float
+        Ripple frequency in Hz (> 0).
+    phase : float, default=0
+        Phase at t = 0 in rad.
+    """
 
     mean: float
     amplitude: float
@@ -155,7 +270,15 @@ class SineRipple(_Profile):
 
 @dataclass(frozen=True, eq=False)
 class Tabulated(_Profile):
-    """A user array: values at increasing times, linear in between, held at the ends."""
+    """A user array: values at increasing times, linear in between, held at the ends.
+
+    Parameters
+    ----------
+    times : array_like of shape (n_knots,)
+        Strictly increasing times in s.
+    values : array_like of shape (n_knots,)
+        Value at each time.
+    """
 
     times: np.ndarray
     values: np.ndarray
@@ -210,7 +333,18 @@ _KINDS = {"constant": Constant, "ramp": Ramp, "sine": SineRipple, "tabulated": T
 
 
 def profile_from_dict(d):
-    """Build a profile from ``{'kind': ..., **params}`` (the inverse of ``to_dict``)."""
+    """Build a profile from ``{'kind': ..., **params}`` (the inverse of ``to_dict``).
+
+    Parameters
+    ----------
+    d : dict, float or profile
+        A profile's ``to_dict()``; a number is a :class:`Constant`; a profile is returned as is.
+
+    Returns
+    -------
+    profile
+        :class:`Constant`, :class:`Ramp`, :class:`SineRipple` or :class:`Tabulated`.
+    """
     if isinstance(d, _Profile):
         return d
     if isinstance(d, (int, float)) and not isinstance(d, bool):

@@ -82,6 +82,12 @@ class Lubricant:
         check_range("roughness", self.roughness, 0.0, 5e-6, unit="m")
 
     def to_dict(self):
+        """The lubricant's parameters as a dict.
+
+        Returns
+        -------
+        dict
+        """
         return asdict(self)
 
 
@@ -91,6 +97,7 @@ def contact_kinematics(pair, s, omega1):
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     s : ndarray
         Contact positions along the line of action, m from T1.
     omega1 : float or ndarray broadcasting with ``s``
@@ -134,6 +141,7 @@ def xu_friction_coefficient(pair, s, omega1, load, lubricant):
     Parameters
     ----------
     pair : GearPair
+        The gear pair.
     s : ndarray
         Contact positions, m from T1.
     omega1 : float or ndarray
@@ -141,6 +149,7 @@ def xu_friction_coefficient(pair, s, omega1, load, lubricant):
     load : ndarray
         Normal load of each pair, N.
     lubricant : Lubricant
+        The oil (viscosity) and the surface roughness.
 
     Returns
     -------
@@ -182,6 +191,24 @@ def squeeze_film_damping(pair, s, omega1, load, lubricant):
     acts in parallel with the tooth stiffness, as the review's lumped damper;
     the film really lies in series with the tooth, so this is an upper bound
     on its share of the mesh damping.  It vanishes without load (as W^0.195).
+
+    Parameters
+    ----------
+    pair : GearPair
+        The gear pair.
+    s : array_like
+        Contact position along the line of action in m, from T1.
+    omega1 : float or array_like
+        Pinion angular speed in rad/s.
+    load : float or array_like
+        Normal load carried by the pair in N.
+    lubricant : Lubricant
+        The oil (viscosity, pressure-viscosity coefficient).
+
+    Returns
+    -------
+    ndarray
+        Damping in N s/m, broadcast over ``s``, ``omega1`` and ``load``.
     """
     _, _, radius = contact_kinematics(pair, s, omega1)
     h = film_thickness(pair, s, omega1, load, lubricant)

@@ -29,7 +29,18 @@ class TrackingError(GearpipeError, RuntimeError):
 
 
 def default_tracking_uri(workdir=None):
-    """``sqlite:///<workdir>/mlflow.db`` (the working directory by default)."""
+    """``sqlite:///<workdir>/mlflow.db`` (the working directory by default).
+
+    Parameters
+    ----------
+    workdir : str, Path or None, default=None
+        Folder of the store; None is the current working directory.
+
+    Returns
+    -------
+    str
+        The tracking URI.
+    """
     root = Path.cwd() if workdir is None else Path(workdir)
     return f"sqlite:///{(root / 'mlflow.db').resolve()}"
 
@@ -71,7 +82,19 @@ def code_version():
 
 
 def flatten_params(params, prefix=""):
-    """Flatten nested dicts into ``{'a.b': value}`` with values MLflow can store (str, <= 6000 chars)."""
+    """Flatten nested dicts into ``{'a.b': value}`` with values MLflow can store (str, <= 6000 chars).
+
+    Parameters
+    ----------
+    params : dict
+        Parameters, possibly nested.
+    prefix : str, default=''
+        Prefix of every key (used in the recursion).
+
+    Returns
+    -------
+    dict of str to str
+    """
     out = {}
     for key, value in params.items():
         name = f"{prefix}{key}"
@@ -150,6 +173,7 @@ class Tracker:
 
     @property
     def uri(self):
+        """The tracking URI in use (``tracking_uri``, or the default store)."""
         return default_tracking_uri() if self.tracking_uri is None else self.tracking_uri
 
     def client(self):
@@ -201,6 +225,27 @@ class Tracker:
 
         Within the block the module-level MLflow functions act on this run.
         The previous tracking URI is restored afterwards.
+
+        Parameters
+        ----------
+        run_name : str
+            Name of the run.
+        params : dict or None, default=None
+            Parameters to log, possibly nested (:func:`flatten_params`).
+        tags : dict or None, default=None
+            Tags to set besides ``gearpipe.code_version``.
+        nested : bool, default=False
+            Start the run as a child of the active run.
+
+        Yields
+        ------
+        mlflow.ActiveRun
+            The active run.
+
+        Raises
+        ------
+        TrackingError
+            If the store cannot be opened.
         """
         import mlflow
 
@@ -225,7 +270,23 @@ class Tracker:
                 mlflow.set_tracking_uri(previous)
 
     def load_model(self, model_uri):
-        """Load a logged model (``models:/...`` or ``runs:/...``) from this store as a pyfunc model."""
+        """Load a logged model (``models:/...`` or ``runs:/...``) from this store as a pyfunc model.
+
+        Parameters
+        ----------
+        model_uri : str
+            URI of the model.
+
+        Returns
+        -------
+        mlflow.pyfunc.PyFuncModel
+            The loaded model.
+
+        Raises
+        ------
+        TrackingError
+            If the store cannot be opened or the model cannot be loaded.
+        """
         import mlflow
 
         self.client()
@@ -241,6 +302,15 @@ class Tracker:
     # --- helpers for the active run ------------------------------------------------
     @staticmethod
     def log_metrics(metrics, step=None):
+        """Log metrics to the active run, leaving out None and non-finite values.
+
+        Parameters
+        ----------
+        metrics : dict of str to float
+            Metric values by name.
+        step : int or None, default=None
+            Step of the values (an epoch, a k of a transfer curve).
+        """
         import mlflow
 
         clean = {k: float(v) for k, v in metrics.items() if v is not None and np.isfinite(v)}
@@ -248,13 +318,30 @@ class Tracker:
 
     @staticmethod
     def log_figure(fig, name):
+        """Log a matplotlib figure to the active run.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure
+            The figure.
+        name : str
+            Artifact file name (its suffix gives the format, e.g. ``.png``).
+        """
         import mlflow
 
         mlflow.log_figure(fig, name)
 
     @staticmethod
     def log_table(df, name):
-        """Log a DataFrame as CSV under ``name``."""
+        """Log a DataFrame as CSV under ``name``.
+
+        Parameters
+        ----------
+        df : DataFrame
+            The table.
+        name : str
+            Artifact file name in the run.
+        """
         import mlflow
 
         with tempfile.TemporaryDirectory() as tmp:
@@ -264,7 +351,15 @@ class Tracker:
 
     @staticmethod
     def log_array(array, name):
-        """Log an array as ``name`` (.npy)."""
+        """Log an array as ``name`` (.npy).
+
+        Parameters
+        ----------
+        array : array_like
+            The array.
+        name : str
+            Artifact file name in the run.
+        """
         import mlflow
 
         with tempfile.TemporaryDirectory() as tmp:
@@ -274,7 +369,15 @@ class Tracker:
 
     @staticmethod
     def log_pickle(obj, name):
-        """Log a pickled object (e.g. a fitted scaler) as ``name``."""
+        """Log a pickled object (e.g. a fitted scaler) as ``name``.
+
+        Parameters
+        ----------
+        obj : object
+            Any picklable object.
+        name : str
+            Artifact file name in the run.
+        """
         import pickle
 
         import mlflow

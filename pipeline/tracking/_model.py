@@ -74,6 +74,16 @@ class SeverityModel(_base()):
         and ``load``, and ``fs`` (Hz) or ``samples_per_rev`` when the model
         cuts windows in revolutions. The table's ``parent_signal_id`` is the
         row number of ``frame``.
+
+        Parameters
+        ----------
+        frame : DataFrame
+            The raw signals and their operating condition, one row per signal.
+
+        Returns
+        -------
+        DataFrame
+            One row per window, with the model's feature columns.
         """
         from ..features import features_from_settings
 
@@ -127,7 +137,24 @@ def _settings(config):
 
 
 def signal_batch(frame):
-    """A :class:`~gearpipe.io.SignalBatch` of the raw signals in ``frame`` (column ``signal``, one per row)."""
+    """A :class:`~gearpipe.io.SignalBatch` of the raw signals in ``frame`` (column ``signal``, one per row).
+
+    Parameters
+    ----------
+    frame : DataFrame
+        A ``signal`` column of equal-length arrays; optional ``fs`` (one
+        value), ``speed_hz``, ``load`` and ``samples_per_rev`` columns.
+
+    Returns
+    -------
+    SignalBatch
+        Unlabelled signals (severity -1) with the given conditions.
+
+    Raises
+    ------
+    DataFormatError
+        If the signals differ in length or ``fs`` is not one finite rate.
+    """
     from ..io import SignalBatch
 
     signals = [np.asarray(s, dtype=np.float64) for s in frame["signal"]]
@@ -157,8 +184,11 @@ def predict_table(estimator, table: pd.DataFrame, required_columns: list[str], *
     Parameters
     ----------
     estimator : fitted estimator
+        The fitted severity pipeline.
     table : pandas.DataFrame
+        A feature table.
     required_columns : list of str
+        The columns the estimator was trained on, in order.
     proba : bool, default=False
         Return class probabilities (columns named by class) instead of labels.
 
@@ -281,9 +311,11 @@ def log_severity_model(estimator, feature_config: dict[str, Any], required_colum
     Parameters
     ----------
     estimator : fitted estimator
+        The fitted severity pipeline.
     feature_config : dict
         The whole feature-settings dict (stored in the model and its metadata).
     required_columns : list of str
+        The columns the estimator was trained on, in order.
     name : str, default='model'
         The model's name in the run.
     label : str, default='severity'
@@ -342,9 +374,11 @@ def register_model(model_uri: str, name: str, *, alias: str = "current") -> str:
     Parameters
     ----------
     model_uri : str
+        URI of the logged model (``models:/m-...`` or ``runs:/...``).
     name : str
         Registered model name.
     alias : str, default='current'
+        Alias set on the new version.
 
     Returns
     -------
@@ -369,6 +403,7 @@ def model_settings(pyfunc_model) -> dict[str, Any]:
     Parameters
     ----------
     pyfunc_model : mlflow.pyfunc.PyFuncModel
+        A model loaded with :func:`mlflow.pyfunc.load_model`.
 
     Returns
     -------

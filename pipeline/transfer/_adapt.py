@@ -464,6 +464,7 @@ def mean_shift_transform(Xs, Xt):
     Parameters
     ----------
     Xs : array_like of shape (n_source, n_features)
+        Source features.
     Xt : array_like of shape (n_target, n_features)
         Unlabelled target features, >= 1 row.
 
@@ -491,6 +492,7 @@ def fit_pipeline(pipe, table, *, label="severity"):
     table : pandas.DataFrame
         Training feature table with the ``label`` column.
     label : str, default='severity'
+        The column holding the class labels.
 
     Returns
     -------
