@@ -6,7 +6,7 @@ from pathlib import Path
 import gearpipe
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))  # _cli_page.py beside this file
+sys.path.insert(0, str(HERE))  # the page generators (_cli_page.py, _constants_page.py) beside this file
 
 project = "gearpipe"
 author = "gearpipe developers"
@@ -22,7 +22,7 @@ extensions = [
 ]
 
 root_doc = "index"
-exclude_patterns = ["_build", "*.png", "_cli_page.py"]
+exclude_patterns = ["_build", "api/_constants"]  # the latter are included by the stage pages
 templates_path = []
 html_theme = "alabaster"
 html_static_path = []
@@ -62,12 +62,24 @@ def _skip_foreign(app, what, name, obj, skip, options):
     return None
 
 
-def _write_cli_page(app):
+def _write_generated_pages(app):
     from _cli_page import write_cli_page
+    from _constants_page import constants, write_constants_pages
+    from sphinx.util import logging
 
     write_cli_page(HERE / "cli.rst")
+    write_constants_pages(HERE / "api" / "_constants", STAGES_WITH_CONSTANTS)
+    for page in sorted((HERE / "api").glob("*.rst")):  # a stage that gains constants must show them
+        if constants(page.stem) and page.stem not in STAGES_WITH_CONSTANTS:
+            logging.getLogger(__name__).warning(
+                "gearpipe.%s exports constants: add it to STAGES_WITH_CONSTANTS in conf.py and include "
+                "_constants/%s.rst in api/%s.rst", page.stem, page.stem, page.stem)
+
+
+#: The stage pages that include a generated list of their constants.
+STAGES_WITH_CONSTANTS = ("simulate", "io", "decompose", "features", "project", "models", "transfer", "gap")
 
 
 def setup(app):
     app.connect("autodoc-skip-member", _skip_foreign)
-    app.connect("builder-inited", _write_cli_page)
+    app.connect("builder-inited", _write_generated_pages)
