@@ -34,20 +34,25 @@ def _sections(parser, path, depth):
         yield from _sections(sub, path + [name], depth + 1)
 
 
+#: Help wrapped at 100 columns, and no terminal colours (argparse colours its help from Python 3.14).
+_HELP_ENV = {"COLUMNS": "100", "NO_COLOR": "1"}
+
+
 def cli_page():
-    """The reStructuredText of the page (help wrapped at 100 columns)."""
-    old = os.environ.get("COLUMNS")
-    os.environ["COLUMNS"] = "100"
+    """The reStructuredText of the page."""
+    saved = {key: os.environ.get(key) for key in _HELP_ENV}
+    os.environ.update(_HELP_ENV)
     try:
         from gearpipe.cli._main import build_parser
 
         parser = build_parser()
         return HEADER + "\n" + "\n".join(_sections(parser, ["gearpipe"], 0))
     finally:
-        if old is None:
-            os.environ.pop("COLUMNS")
-        else:
-            os.environ["COLUMNS"] = old
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key)
+            else:
+                os.environ[key] = value
 
 
 def write_cli_page(path):
