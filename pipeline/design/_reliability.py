@@ -61,6 +61,9 @@ class Reliability:
     sensitivities : pandas.DataFrame
         Per parameter: ``dR_dmean``, ``dR_dstd``, their standard errors, and
         the dimensionless ``std * dR_dmean`` and ``std * dR_dstd``.
+    info : dict
+        Settings of the estimate (for :func:`dynamic_reliability`: the
+        excitation frequencies, the margin and the modes counted).
     """
 
     reliability: float
@@ -168,11 +171,12 @@ def dynamic_reliability(model, distributions, excitation, *, n=2300, margin=0.1,
     n : int, default=2300
         Monte Carlo samples (the seed paper's N = 2300).
     margin : float, default=0.1
-        Required relative separation |f_i - f_e| / f_i of every chosen mode
+        Required relative separation ``|f_i - f_e| / f_i`` of every chosen mode
         from every excitation.
     modes : sequence of int or None
         Indices of the modes that count (None: all).
     random_state : int, Generator or None
+        Seed of the random numbers: None, an int or a numpy.random.Generator.
 
     Returns
     -------

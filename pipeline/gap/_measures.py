@@ -5,12 +5,8 @@ Plain functions on arrays: feature tables ``Xs`` (simulated) and ``Xr``
 order (or frequency) axis.  Every figure can be given a confidence interval
 with :func:`bootstrap_ci`.
 
-References
-----------
-.. [Gretton2012] A. Gretton, K. Borgwardt, M. Rasch, B. Schölkopf, A. Smola,
-   "A kernel two-sample test", JMLR 13 (2012) 723-773.
-.. [LopezPaz2017] D. Lopez-Paz, M. Oquab, "Revisiting classifier two-sample
-   tests", ICLR 2017.
+References: Gretton et al. (2012) for :func:`mmd_test`, Lopez-Paz and Oquab
+(2017) for :func:`domain_classifier_auc`.
 """
 from __future__ import annotations
 
@@ -40,7 +36,17 @@ _MIN_SAMPLES_POWER = 10
 
 
 class MMDResult(NamedTuple):
-    """Result of :func:`mmd_test`: unbiased MMD², permutation p-value, RBF bandwidth."""
+    """Result of :func:`mmd_test`: unbiased MMD², permutation p-value, RBF bandwidth.
+
+    Attributes
+    ----------
+    statistic : float
+        Unbiased MMD² estimate.
+    pvalue : float
+        Permutation p-value.
+    bandwidth : float
+        RBF kernel bandwidth (median heuristic).
+    """
 
     statistic: float
     pvalue: float
@@ -48,7 +54,15 @@ class MMDResult(NamedTuple):
 
 
 class DomainAUCResult(NamedTuple):
-    """Result of :func:`domain_classifier_auc`: out-of-fold AUC and the per-fold AUCs."""
+    """Result of :func:`domain_classifier_auc`: out-of-fold AUC and the per-fold AUCs.
+
+    Attributes
+    ----------
+    auc : float
+        ROC AUC of the pooled out-of-fold scores.
+    fold_aucs : ndarray of shape (n_folds,)
+        AUC of each fold.
+    """
 
     auc: float
     fold_aucs: np.ndarray
@@ -115,6 +129,8 @@ def _mmd2_unbiased(K, a, same=None):
 def mmd_test(Xs, Xr, *, n_permutations=200, random_state=None):
     """Kernel two-sample test: unbiased MMD² with an RBF kernel and a permutation p-value.
 
+    The test of [Gretton2012]_.
+
     Parameters
     ----------
     Xs : array-like of shape (n_sim, n_features)
@@ -147,7 +163,8 @@ def mmd_test(Xs, Xr, *, n_permutations=200, random_state=None):
 
     References
     ----------
-    [Gretton2012]_
+    .. [Gretton2012] A. Gretton, K. Borgwardt, M. Rasch, B. Schölkopf, A. Smola,
+       "A kernel two-sample test", JMLR 13 (2012) 723-773.
     """
     Xs, Xr = _pair(Xs, Xr)
     n_permutations = ensure_int("n_permutations", n_permutations, minimum=1)
@@ -172,7 +189,7 @@ def domain_classifier_auc(Xs, Xr, *, cv=5, random_state=None, groups=None, class
     """Classifier two-sample test: cross-validated ROC AUC of telling simulated from recorded.
 
     An AUC near 0.5 means the classifier cannot tell the domains apart; near
-    1 means they are fully separable.
+    1 means they are fully separable [LopezPaz2017]_.
 
     Parameters
     ----------
@@ -206,7 +223,8 @@ def domain_classifier_auc(Xs, Xr, *, cv=5, random_state=None, groups=None, class
 
     References
     ----------
-    [LopezPaz2017]_
+    .. [LopezPaz2017] D. Lopez-Paz, M. Oquab, "Revisiting classifier two-sample
+       tests", ICLR 2017.
     """
     from sklearn.ensemble import GradientBoostingClassifier
     from sklearn.linear_model import LogisticRegression
@@ -575,6 +593,7 @@ def classifier_gap(Xs, ys, Xr, yr, *, groups_real=None, n_boot=100, alpha=0.05, 
     alpha : float, default=0.05
         The interval covers ``1 - alpha``.
     random_state : None, int or numpy.random.Generator
+        Seed of the random numbers: None, an int or a numpy.random.Generator.
 
     Returns
     -------
