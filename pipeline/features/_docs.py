@@ -60,9 +60,10 @@ docdict["n_jobs"] = """n_jobs : int or None, default=1
     ``joblib.parallel_config`` applies). Ignored when ``client`` is given."""
 
 docdict["chunk_size"] = """chunk_size : int or None, default=None
-    Signals per task. ``None`` picks 16 in serial runs and
-    ``ceil(n_signals / (4 * n_workers))`` (at most 64) in parallel ones. The
-    result does not depend on it."""
+    Signals per task. ``None`` picks 16 in serial runs; in parallel ones
+    ``ceil(remaining / (4 * n_workers))`` signals, between 4 and 64, so
+    that the tasks shrink towards the end and no worker waits long for the
+    last one. The result does not depend on it."""
 
 docdict["decompose_options"] = """decompose_options : dict or None, default=None
     Extra keyword options of :func:`gearpipe.decompose.decompose`, passed

@@ -31,6 +31,7 @@ __all__ = ["METHODS", "FeatureExtractor", "extract_features", "FeatureExtraction
 
 _SERIAL_CHUNK = 16
 _MAX_PARALLEL_CHUNK = 64
+_MIN_PARALLEL_CHUNK = 4
 
 
 class FeatureExtractionError(GearpipeError, RuntimeError):
@@ -76,8 +77,8 @@ def _with_index(err, index):
     return FeatureExtractionError(f"{prefix}{type(err).__name__}: {err}")
 
 
-def _features_chunk(signals, start, method, n_components, entropy, options):
-    """The (m, 20) features of ``signals`` (m, n_times), which start at index ``start``.
+def _features_chunk(signals, start, method, n_components, entropy, options, offset=0):
+    """The (m, 20) features of ``signals`` (m, n_times), which start at index ``offset + start``.
 
     Runs in worker processes and on Dask workers: module level, arguments
     picklable, no state.
@@ -88,7 +89,7 @@ def _features_chunk(signals, start, method, n_components, entropy, options):
     n_times = signals.shape[-1]
     out = np.empty((signals.shape[0], N_FEATURES), dtype=np.float64)
     for j, x in enumerate(signals):
-        index = start + j
+        index = offset + start + j
         try:
             comps = decompose(
                 x, method, n_components=n_components, random_state=_signal_seed(entropy, index), **options
@@ -111,6 +112,16 @@ def _features_chunk(signals, start, method, n_components, entropy, options):
 
 def _chunks(n, size):
     return [(a, min(a + size, n)) for a in range(0, n, size)]
+
+
+def _guided_chunks(n, workers):
+    """Chunks of ``ceil(remaining / (4 workers))`` signals within [4, 64]: short tasks last, a short tail."""
+    chunks, a = [], 0
+    while a < n:
+        size = min(_MAX_PARALLEL_CHUNK, max(_MIN_PARALLEL_CHUNK, math.ceil((n - a) / (4 * workers))))
+        chunks.append((a, min(a + size, n)))
+        a += size
+    return chunks
 
 
 def _run_serial(get, chunks, args, bar):
@@ -227,8 +238,12 @@ def _check_signals(signals, ids=None, *, min_samples=_MIN_SPECTRAL_SAMPLES, meth
 
 
 # --------------------------------------------------------------------------- driver
-def _extract_array(signals, *, method, n_components, entropy, n_jobs, client, progress, chunk_size, options, desc):
-    """Features (n, 20) of validated ``signals`` (n, n_times), any array-like with slicing."""
+def _extract_array(signals, *, method, n_components, entropy, n_jobs, client, progress, chunk_size, options, desc,
+                   offset=0):
+    """Features (n, 20) of validated ``signals`` (n, n_times), any array-like with slicing.
+
+    Signal ``i`` takes the seed of index ``offset + i``.
+    """
     from joblib import effective_n_jobs
 
     n = signals.shape[0]
@@ -241,14 +256,15 @@ def _extract_array(signals, *, method, n_components, entropy, n_jobs, client, pr
             workers = max(sum(client.nthreads().values()), 1)
         else:
             workers = effective_n_jobs(n_jobs)
-        if chunk_size is None:
-            chunk_size = _SERIAL_CHUNK if workers == 1 else min(_MAX_PARALLEL_CHUNK, math.ceil(n / (4 * workers)))
-        chunks = _chunks(n, max(chunk_size, 1))
+        if chunk_size is not None:
+            chunks = _chunks(n, chunk_size)
+        else:
+            chunks = _chunks(n, _SERIAL_CHUNK) if workers == 1 else _guided_chunks(n, workers)
 
         def get(a, b):
             return np.ascontiguousarray(signals[a:b], dtype=np.float64)
 
-        args = (method, n_components, entropy, options)
+        args = (method, n_components, entropy, options, offset)
         # Fork the workers before the progress bar exists (tqdm runs a monitor thread).
         if client is None and workers > 1 and _fork_is_safe():
             pool = _start_fork_pool(workers)
@@ -282,6 +298,7 @@ def extract_features(
     chunk_size=None,
     channel=None,
     decompose_options=None,
+    signal_offset=0,
 ):
     """Decompose every signal and compute its 20 features.
 
@@ -307,6 +324,11 @@ def extract_features(
         text when no channel has that name); required when there are
         several channels.
     %(decompose_options)s
+    signal_offset : int, default=0
+        Position of the first signal in the seed rule: signal ``i`` is
+        decomposed with the seed of index ``signal_offset + i``, so that a
+        long run extracted in consecutive parts (each with the offset of its
+        first signal) gives the features of one run in one piece.
 
     Returns
     -------
@@ -357,6 +379,7 @@ def extract_features(
     )
     config, min_samples = _decompose_config(method, n_components, options)
     validate_type("progress", progress, (bool, np.bool_), "bool")
+    signal_offset = ensure_int("signal_offset", signal_offset, minimum=0)
     entropy = _entropy(random_state)
     meta = None
     if isinstance(data, SignalBatch):
@@ -388,6 +411,7 @@ def extract_features(
         chunk_size=chunk_size,
         options=options,
         desc=f"features ({method})",
+        offset=signal_offset,
     )
     df = pd.DataFrame(values, columns=list(FEATURE_NAMES))
     if meta is not None:

@@ -12,6 +12,7 @@ raw signals (:func:`features_from_settings`).
 """
 from __future__ import annotations
 
+import inspect
 import warnings
 
 import numpy as np
@@ -43,6 +44,8 @@ INDICATOR_PREFIX = "ind_"
 _SIDEBANDS = (1, 2, 3)
 #: Orders up to this share of samples_per_rev pass the order tracking's anti-alias filter.
 _USABLE = 0.4
+#: Samples of windows (about) in one streamed part of a long extraction: bounds its memory.
+_STREAM_SAMPLES = 2**22
 
 
 def feature_columns(table):
@@ -131,7 +134,7 @@ def _decompose_input(signals, revs, spr, z, which):
 def feature_table(batch, *, features="paper", method="emd", n_components=4, random_state=0, window=None,
                   hop=None, window_revs=None, hop_revs=None, samples_per_rev=512, speed_source="auto",
                   gear_teeth=None, harmonics=None, decompose_input="signal", channel=None, n_jobs=1, client=None,
-                  progress=True, decompose_options=None, raw_statistics=False):
+                  progress=True, decompose_options=None, raw_statistics=False, _signal_offset=None):
     """Cut a dataset into windows and compute a feature table.
 
     Parameters
@@ -185,9 +188,23 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
     ParameterError
         For an unknown option, both ``window`` and ``window_revs``, the
         indicator family without ``window_revs``, or windows longer than the signals.
+
+    Notes
+    -----
+    Streamed: consecutive signals whose windows hold about 4 M samples
+    (``_STREAM_SAMPLES``) are windowed and extracted together, and only their
+    feature rows are kept, so memory does not grow with the number of
+    windows (``benchmarks/features_memory.py``). The table equals the one of
+    a single pass: every window's seed follows its position in the whole table.
     """
     from ..io import window_batch
     from ..order import angle_windows
+
+    if _signal_offset is None:
+        parts = _stream_parts(batch, window, hop, window_revs, hop_revs)
+        if len(parts) > 1:
+            return _streamed(batch, parts, {k: v for k, v in locals().items() if k in _TABLE_ARGS})
+        _signal_offset = 0
 
     check_option("features", features, FEATURE_FAMILIES)
     check_option("decompose_input", decompose_input, DECOMPOSE_INPUTS)
@@ -226,7 +243,7 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         x = _decompose_input(sig, revs, spr, z, decompose_input) if angle else sig
         paper = extract_features(x.astype(np.float64), method=method, n_components=n_components,
                                  random_state=random_state, n_jobs=n_jobs, client=client, progress=progress,
-                                 decompose_options=decompose_options)
+                                 decompose_options=decompose_options, signal_offset=_signal_offset)
         parts.append(paper)
     if features != "paper":
         parts.append(_indicator_frame(sig, revs, spr, z, harmonics, classic=features != "sidebands"))
@@ -243,6 +260,41 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
     table.attrs["features"] = settings | {"feature_names": feature_columns(table), "n_times": int(windows.n_samples)}
     if features in ("paper", "all"):
         table.attrs["features"]["random_state_entropy"] = paper.attrs["features"]["random_state_entropy"]
+    return table
+
+
+#: The keywords a streamed part passes on (all of feature_table's, read from its signature).
+_TABLE_ARGS = tuple(inspect.signature(feature_table).parameters)[1:-1]
+
+
+def _stream_parts(batch, window, hop, window_revs, hop_revs):
+    """Ranges ``(a, b)`` of consecutive signals whose windows hold about ``_STREAM_SAMPLES`` samples."""
+    per_signal = batch.n_samples * (batch.signals.shape[1] if batch.signals.ndim == 3 else 1)
+    if window_revs:  # order tracking keeps about the number of samples
+        per_signal *= window_revs / (hop_revs or window_revs)
+    elif window:
+        per_signal *= window / (hop or window)
+    step = max(1, int(_STREAM_SAMPLES // max(per_signal, 1)))
+    return [(a, min(a + step, batch.n_signals)) for a in range(0, batch.n_signals, step)]
+
+
+def _streamed(batch, parts, kwargs):
+    """:func:`feature_table` of ``batch`` part by part, as one table."""
+    from ..io._dataset import release_pages
+    from ._extract import _entropy
+
+    random_state = kwargs["random_state"]
+    if kwargs["features"] in ("paper", "all"):
+        kwargs["random_state"] = _entropy(random_state)  # one root seed for all parts
+    if kwargs["window_revs"]:
+        kwargs["gear_teeth"] = _teeth(batch, kwargs["gear_teeth"])  # from the whole dataset
+    tables, offset = [], 0
+    for a, b in parts:
+        tables.append(feature_table(batch.subset(np.arange(a, b)), _signal_offset=offset, **kwargs))
+        offset += len(tables[-1])
+        release_pages(batch.signals)
+    table = pd.concat(tables, axis=0, ignore_index=True)
+    table.attrs = {"features": dict(tables[0].attrs["features"], random_state=random_state)}
     return table
 
 

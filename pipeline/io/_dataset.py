@@ -171,6 +171,23 @@ def _load_npy(path, mmap):
                               f"({' '.join(str(err).split())}).") from None
 
 
+def release_pages(array):
+    """Drop this process's resident pages of a memory-mapped ``array`` (no-op for any other array).
+
+    A dataset read once from start to end through its memory map otherwise
+    stays resident, so the memory of a streamed pass would grow with the
+    dataset; the pages come back from the page cache if read again.
+    """
+    import mmap
+
+    mm = getattr(array, "_mmap", None)  # numpy.memmap and its views
+    if isinstance(mm, mmap.mmap) and hasattr(mmap, "MADV_DONTNEED"):
+        try:
+            mm.madvise(mmap.MADV_DONTNEED)
+        except (OSError, ValueError):  # a closed map, or a platform without madvise
+            pass
+
+
 def _is_dataset(path):
     return (Path(path) / "manifest.json").is_file()
 

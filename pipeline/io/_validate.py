@@ -257,10 +257,14 @@ def check_live_signals(signals, source, *, allow_constant=False, ids=None):
     ndarray of bool, shape (n_signals,)
         Which signals are flat (all False if it raised nothing and none is).
     """
+    from ._dataset import release_pages
+
     n = len(signals)
     std = np.empty(n)
-    for start in range(0, n, 256):  # in blocks: a memory-mapped dataset is not copied whole
-        x = np.asarray(signals[start:start + 256], dtype=np.float64).reshape(min(256, n - start), -1)
+    # in blocks of about 2**22 samples: a memory-mapped dataset is not copied whole
+    block = max(1, 2**22 // max(int(np.prod(np.shape(signals)[1:])), 1))
+    for start in range(0, n, block):
+        x = np.asarray(signals[start:start + block], dtype=np.float64).reshape(min(block, n - start), -1)
         bad = ~np.isfinite(x)
         if bad.any():
             i, j = (int(v) for v in np.argwhere(bad)[0])
@@ -268,6 +272,7 @@ def check_live_signals(signals, source, *, allow_constant=False, ids=None):
             raise DataFormatError(f"{source}: signal {name} holds NaN or inf (first at sample {j}). "
                                   "Repair or drop it.")
         std[start:start + len(x)] = x.std(axis=1)
+        release_pages(signals)  # a scan of a mapped dataset stays resident otherwise
     ref = np.median(std[std > 0]) if np.any(std > 0) else 0.0
     flat = (std == 0) | (std < _FLAT_RTOL * ref)
     if flat.any() and not allow_constant:
