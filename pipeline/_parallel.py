@@ -12,7 +12,7 @@ import sys
 from ._validation import ParameterError
 
 __all__ = ["DASK_WINDOW", "connect", "fork_is_safe", "limit_threads", "progress_bar", "run_dask",
-           "run_pool", "start_fork_pool", "NoBar"]
+           "run_pool", "start_fork_pool", "start_pool", "NoBar"]
 
 #: Chunks in flight per Dask worker thread (bounds the memory of the parent).
 DASK_WINDOW = 4
@@ -54,10 +54,20 @@ def start_fork_pool(workers):
     return pool
 
 
-def run_pool(func, get, chunks, args, pool, workers, bar):
+def start_pool(workers):
+    """A started process pool: forked where that is safe, else spawned (workers import afresh)."""
+    if fork_is_safe():
+        return start_fork_pool(workers)
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=workers, initializer=limit_threads)
+
+
+def run_pool(func, get, chunks, args, pool, workers, bar, on_result=None):
     """``[func(get(a, b), a, *args) for (a, b) in chunks]`` on a started ``concurrent.futures`` pool.
 
-    A bounded number of chunks is in flight; ``bar`` advances by ``b - a`` per finished chunk.
+    A bounded number of chunks is in flight; ``bar`` advances by ``b - a`` per finished chunk,
+    and ``on_result(k, result)`` (if given) sees chunk ``k``'s result as it finishes.
     """
     from concurrent.futures import FIRST_COMPLETED, wait
 
@@ -79,6 +89,8 @@ def run_pool(func, get, chunks, args, pool, workers, bar):
                 results[k] = fut.result()  # re-raises the worker's exception
                 a, b = chunks[k]
                 bar.update(b - a)
+                if on_result is not None:
+                    on_result(k, results[k])
                 nxt = next(pending, None)
                 if nxt is not None:
                     submit(nxt)
@@ -88,7 +100,7 @@ def run_pool(func, get, chunks, args, pool, workers, bar):
     return results
 
 
-def run_dask(func, get, chunks, args, client, bar):
+def run_dask(func, get, chunks, args, client, bar, on_result=None):
     """As :func:`run_pool` on a Dask ``client``: the data scattered, a bounded window of tasks."""
     from distributed import as_completed
 
@@ -113,6 +125,8 @@ def run_dask(func, get, chunks, args, client, bar):
         results[k] = fut.result()  # re-raises the worker's exception
         a, b = chunks[k]
         bar.update(b - a)
+        if on_result is not None:
+            on_result(k, results[k])
         nxt = next(pending, None)
         if nxt is not None:
             queue.add(submit(nxt))

@@ -136,6 +136,9 @@ def add_benchmark(gap_subparsers):
     p.add_argument("--n-boot", type=positive_int, default=30, help="bootstrap replicates (default: 30)")
     p.add_argument("--jobs", type=positive_int, default=1,
                    help="cases run in this many processes at once (default: 1; the results do not depend on it)")
+    p.add_argument("--scheduler", metavar="ADDR",
+                   help="run the cases on the Dask cluster of this scheduler address, e.g. tcp://host:8786 "
+                        "(--jobs is then ignored; the results are the same)")
     p.add_argument("--no-hidden", action="store_true", help="skip the hidden-effect cases (run the controls only)")
     p.add_argument("--controls", default="null,tip_relief,square_law,notch",
                    help="comma-separated control cases, or 'none' (default: null,tip_relief,square_law,notch)")
@@ -162,10 +165,8 @@ def _control_names(text):
 
 
 def run_benchmark(args):
-    from ..gap._benchmark import (BENCHMARK_CONFIG, benchmark_batches, control_benchmark, format_benchmark,
-                                  format_controls, gap_benchmark, log_benchmark, summarise_benchmark,
-                                  summarise_controls)
-    from ..io import write_table
+    from .._parallel import connect
+    from ..gap._benchmark import BENCHMARK_CONFIG
 
     effects = _effect_names(args.effects)
     controls = _control_names(args.controls)
@@ -181,6 +182,20 @@ def run_benchmark(args):
         tr = tracker(args)
         tr.client()
     config = dict(BENCHMARK_CONFIG, repetitions=args.repetitions)
+    client, owned = (None, False) if args.scheduler is None else connect(args.scheduler)  # one client for both parts
+    try:
+        return _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seeds, out_controls, client)
+    finally:
+        if owned:
+            client.close()
+
+
+def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seeds, out_controls, client):
+    """The hidden-effect cases, then the controls: print, write, log (``run_benchmark``'s work)."""
+    from ..gap._benchmark import (benchmark_batches, control_benchmark, format_benchmark, format_controls,
+                                  gap_benchmark, log_benchmark, summarise_benchmark, summarise_controls)
+    from ..io import write_table
+
     cases = ctrl = None
     if not args.no_hidden:
         sim, real_base = benchmark_batches(config)
@@ -192,7 +207,7 @@ def run_benchmark(args):
 
         cases = gap_benchmark(sim, real_base, effects=effects, strengths=strengths, seeds=seeds,
                               measure=args.measure, budget=args.budget, n_boot=args.n_boot, progress=show,
-                              n_jobs=args.jobs)
+                              n_jobs=args.jobs, client=client)
         print()
         print(format_benchmark(cases))
         if args.out:
@@ -204,7 +219,8 @@ def run_benchmark(args):
                   f"MMD p {row['pvalue_baseline']:.3f} ({row['seconds']:.0f} s)", flush=True)
 
         ctrl = control_benchmark(sizes=sizes, cases=controls, seeds=seeds[:1], measure=args.measure,
-                                 budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control)
+                                 budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control,
+                                 client=client)
         print()
         print(format_controls(ctrl))
         if out_controls:
@@ -217,7 +233,7 @@ def run_benchmark(args):
     if tr is not None:
         params = {"effects": effects if effects is not None else "all", "strengths": strengths, "seeds": seeds,
                   "measure": args.measure, "budget": args.budget, "n_boot": args.n_boot, "config": config,
-                  "jobs": args.jobs, "controls": controls, "control_sizes": sizes}
+                  "jobs": args.jobs, "scheduler": args.scheduler, "controls": controls, "control_sizes": sizes}
         run_id = log_benchmark(cases, tr, params=params, controls=ctrl)
         print(f"MLflow run {run_id} (experiment {args.experiment!r}, store {tr.uri})")
     return 0

@@ -89,7 +89,7 @@ def _footprint(real_base, real, settings, seed):
 
 
 def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), seeds=(0, 1), measure="mmd",
-                  budget=30, n_boot=30, random_state=0, progress=None, n_jobs=1):
+                  budget=30, n_boot=30, random_state=0, progress=None, n_jobs=1, client=None):
     """Run the diagnosis on every (hidden effect, strength, seed) and score it.
 
     Parameters
@@ -116,6 +116,10 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         Cases run in this many forked processes (one BLAS thread each); the
         table is the same as a serial run's (every case has its own seed),
         in the same order; ``progress`` sees the rows as they finish.
+    client : None, distributed.Client or str, default=None
+        Run the cases on a Dask cluster instead (a connected client or a
+        scheduler address, as :func:`gearpipe.features.extract_features`);
+        ``n_jobs`` is then ignored and the table is again the serial one.
 
     Returns
     -------
@@ -158,33 +162,40 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
     n_jobs = ensure_int("n_jobs", n_jobs, minimum=1)
     specs = [(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, int(random_state))
              for name in names for strength in strengths for seed in seeds]
-    return pd.DataFrame(_run_cases(_run_case, specs, n_jobs, progress))
+    return pd.DataFrame(_run_cases(_run_case, specs, n_jobs, progress, client))
 
 
-def _run_cases(run, specs, n_jobs, progress):
-    """``run(*spec)`` for every spec, serially or in forked processes; the rows in the order of ``specs``."""
-    if n_jobs == 1 or len(specs) < 2:
+def _one_case(spec, index, run):
+    """``run(*spec)``: one case as a chunk of :mod:`gearpipe._parallel` (module level: it is pickled)."""
+    return run(*spec)
+
+
+def _run_cases(run, specs, n_jobs, progress, client=None):
+    """``run(*spec)`` for every spec: serially, in forked processes or on a Dask cluster; rows in spec order."""
+    from .._parallel import NoBar, connect, run_dask, run_pool, start_pool
+
+    chunks = [(i, i + 1) for i in range(len(specs))]
+    done = None if progress is None else (lambda k, row: progress(row))
+    if client is not None:
+        client, owned = connect(client)
+        try:
+            return run_dask(_one_case, lambda a, b: specs[a], chunks, (run,), client, NoBar(), on_result=done)
+        finally:
+            if owned:
+                client.close()
+    workers = min(n_jobs, len(specs))
+    if workers < 2:
         rows = []
         for spec in specs:
             rows.append(run(*spec))
-            if progress is not None:
-                progress(rows[-1])
+            if done is not None:
+                done(len(rows) - 1, rows[-1])
         return rows
-    from concurrent.futures import as_completed
-
-    from ..features._extract import _start_fork_pool
-
-    pool = _start_fork_pool(min(n_jobs, len(specs)))
+    pool = start_pool(workers)
     try:
-        futures = {pool.submit(run, *spec): i for i, spec in enumerate(specs)}
-        rows = [None] * len(specs)
-        for fut in as_completed(futures):
-            rows[futures[fut]] = fut.result()
-            if progress is not None:
-                progress(rows[futures[fut]])
+        return run_pool(_one_case, lambda a, b: specs[a], chunks, (run,), pool, workers, NoBar(), on_result=done)
     finally:
         pool.shutdown(cancel_futures=True)
-    return rows
 
 
 def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, random_state):
@@ -343,7 +354,7 @@ def _control_recording(case, real_base, cfg, seed):
 
 
 def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=(0,), measure="mmd", budget=40,
-                      n_boot=30, n_jobs=1, progress=None, config=None):
+                      n_boot=30, n_jobs=1, progress=None, config=None, client=None):
     """The false-named rate: diagnoses of 'recordings' with no gap, or a gap no library effect represents.
 
     For every size (signals a side), seed and case of :data:`CONTROL_CASES`,
@@ -363,11 +374,13 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
     measure, budget, n_boot
         Passed to :func:`diagnose_gap`.
     n_jobs : int, default=1
-        Diagnoses run in this many forked processes (the table does not depend on it).
+        Diagnoses run in this many processes (the table does not depend on it).
     progress : callable, optional
         Called with each finished row (a dict).
     config : dict, optional
         The simulation, by default :data:`BENCHMARK_CONFIG` (its repetitions set from the size).
+    client : None, distributed.Client or str, default=None
+        Run the diagnoses on a Dask cluster instead (as :func:`gap_benchmark`).
 
     Returns
     -------
@@ -402,7 +415,7 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
             for case in cases:
                 real = _control_recording(case, base, cfg, 2 * seed)
                 specs.append((case, n, seed, sim, real, measure, budget, n_boot))
-    return pd.DataFrame(_run_cases(_run_control, specs, n_jobs, progress))
+    return pd.DataFrame(_run_cases(_run_control, specs, n_jobs, progress, client))
 
 
 def _run_control(case, n, seed, sim, real, measure, budget, n_boot):

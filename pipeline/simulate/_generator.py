@@ -262,7 +262,7 @@ def simulate_cases(pair, drive, cases, config, *, progress=False, desc="simulate
     """
     from joblib import effective_n_jobs
 
-    from .._parallel import connect, fork_is_safe, progress_bar, run_dask, run_pool, start_fork_pool
+    from .._parallel import connect, progress_bar, run_dask, run_pool, start_pool
 
     cases = list(cases)
     n = len(cases)
@@ -284,7 +284,7 @@ def simulate_cases(pair, drive, cases, config, *, progress=False, desc="simulate
             return cases[a:b]
 
         if client is None and workers > 1:
-            pool = start_fork_pool(workers) if fork_is_safe() else _spawn_pool(workers)
+            pool = start_pool(workers)
         with progress_bar(progress, total=n, unit="signal", desc=desc, dynamic_ncols=True) as bar:
             if client is not None:
                 parts = run_dask(_simulate_chunk, get, chunks, args, client, bar)
@@ -325,15 +325,6 @@ def sensor_channel(config):
     if config["model"] in ("6dof", "8dof"):
         return f"acc_{config['sensor']}_bearing"
     return "acc_line_of_action"
-
-
-def _spawn_pool(workers):
-    """A process pool for platforms where forking is not safe."""
-    from concurrent.futures import ProcessPoolExecutor
-
-    from .._parallel import limit_threads
-
-    return ProcessPoolExecutor(max_workers=workers, initializer=limit_threads)
 
 
 def _simulate_chunk(cases, start, pair, drive, config, substeps, progress=None):
