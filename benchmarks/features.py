@@ -14,7 +14,9 @@ Prints, in one run, milliseconds per signal for
   ``backend='numba'`` (the default): decomposition + validation + the 20
   features, serially;
 * ``extract_features(..., n_jobs=JOBS)`` (numba) in JOBS worker processes,
-  twice (worker start-up is included in each call);
+  twice (worker start-up is included in each call), against the serial run
+  on the same ``--n-parallel`` signals; with the workers' CPU time and the
+  speed-up that CPU time gives with a free core per worker;
 * EEMD with 50 trials: a bare loop over PyEMD's ``EEMD`` (serial, as
   gearpipe runs it) against ``decompose(x, 'eemd', backend='numba')``, on
   ``--n-eemd`` signals;
@@ -44,11 +46,14 @@ SPEEDUP_TARGET = 1.8
 EEMD_TARGET = 0.2
 
 
-def gear_like_signals(n, n_times, seed=0):
-    """Mesh harmonics with amplitude modulation, a shaft tone and noise; random phases and speeds."""
+def gear_like_signals(n, n_times, seed=0, period=None, dtype=np.float64):
+    """Mesh harmonics with amplitude modulation, a shaft tone and noise; random phases and speeds.
+
+    The frequencies are 60-120 mesh cycles per ``period`` samples (default: the signal).
+    """
     rng = np.random.default_rng(seed)
-    t = np.arange(n_times) / n_times
-    out = np.empty((n, n_times))
+    t = np.arange(n_times) / (period or n_times)
+    out = np.empty((n, n_times), dtype=dtype)
     for i in range(n):
         fm = rng.uniform(60, 120)
         fr = fm / 20
@@ -103,6 +108,11 @@ def _system_busy():
     return (sum(v) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
 
 
+def _children_cpu():
+    t = os.times()
+    return t.children_user + t.children_system
+
+
 def _own_cpu():
     t = os.times()
     return t.user + t.system + t.children_user + t.children_system
@@ -128,6 +138,9 @@ def main(argv=None):
     parser.add_argument("--n-times", type=int, default=1024, help="samples per signal (default: 1024)")
     parser.add_argument("--n-components", type=int, default=4, help="components (default: 4)")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes of the parallel run (default: 2)")
+    parser.add_argument("--n-parallel", type=int, default=4000,
+                        help="signals of the serial-against-parallel comparison (numba; default: 4000, so that "
+                             "the workers' start-up of about 0.05 s each is a few per cent of the run)")
     parser.add_argument("--n-eemd", type=int, default=20, help="signals of the EEMD comparison (default: 20)")
     parser.add_argument("--trials", type=int, default=50, help="EEMD trials (default: 50)")
     args = parser.parse_args(argv)
@@ -139,7 +152,8 @@ def main(argv=None):
     kw = dict(method="emd", n_components=args.n_components, random_state=0, progress=False)
     pyemd = dict(kw, decompose_options={"backend": "pyemd"})
     print(f"gearpipe features benchmark: {args.n} signals x {args.n_times} samples, EMD, "
-          f"K={args.n_components}; EEMD-{args.trials} on {args.n_eemd} signals; "
+          f"K={args.n_components}; serial against {args.jobs} workers on {args.n_parallel} signals; "
+          f"EEMD-{args.trials} on {args.n_eemd} signals; "
           f"{os.cpu_count()} CPU(s), Python {platform.python_version()}")
 
     # warm-up: imports and first-call (compilation or cache load) costs out of the timings
@@ -158,17 +172,26 @@ def main(argv=None):
     rows.append(("gearpipe serial, backend=pyemd", n, t, c))
     t, c, serial = timed(extract_features, signals, n_jobs=1, **kw)
     rows.append(("gearpipe serial, backend=numba", n, t, c))
-    t_cold, _, parallel = timed(extract_features, signals, n_jobs=args.jobs, **kw)
-    rows.append((f"gearpipe numba n_jobs={args.jobs}, 1st call", n, t_cold, None))
-    t_warm, _, parallel2 = timed(extract_features, signals, n_jobs=args.jobs, **kw)
-    rows.append((f"gearpipe numba n_jobs={args.jobs}, 2nd call", n, t_warm, None))
+    p_sig = gear_like_signals(args.n_parallel, args.n_times, seed=1)
+    n_p = len(p_sig)
+    t, c, serial_p = timed(extract_features, p_sig, n_jobs=1, **kw)
+    rows.append((f"gearpipe serial, numba, {n_p} signals", n_p, t, c))
+    k0 = _children_cpu()
+    t_cold, c_cold, parallel = timed(extract_features, p_sig, n_jobs=args.jobs, **kw)
+    k1 = _children_cpu()
+    rows.append((f"gearpipe numba n_jobs={args.jobs}, 1st call", n_p, t_cold, None))
+    t_warm, c_warm, parallel2 = timed(extract_features, p_sig, n_jobs=args.jobs, **kw)
+    k2 = _children_cpu()
+    rows.append((f"gearpipe numba n_jobs={args.jobs}, 2nd call", n_p, t_warm, None))
+    # CPU of the workers (the pool is joined at the end of each call) and of the parent
+    workers_cpu = [(k1 - k0, c_cold), (k2 - k1, c_warm)]
     eemd_sig = signals[:m]
     rows.append((f"bare PyEMD EEMD-{args.trials} loop", m)
                 + timed(bare_eemd_loop, eemd_sig, args.n_components, args.trials)[:2])
     rows.append((f"gearpipe EEMD-{args.trials}, backend=numba", m)
                 + timed(compiled_eemd_loop, eemd_sig, args.n_components, args.trials)[:2])
 
-    identical = serial.equals(parallel) and serial.equals(parallel2)
+    identical = serial_p.equals(parallel) and serial_p.equals(parallel2)
     f_fast, f_ref = serial.to_numpy(), serial_py.to_numpy()
     rel = np.abs(f_fast - f_ref) / np.maximum(np.abs(f_ref), 1e-12)
     print(f"  first call in this process (compile or load the cache): {t_first:.2f} s")
@@ -178,9 +201,9 @@ def main(argv=None):
         cpu = f"{1e3 * c / count:14.2f}" if c is not None else f"{'-':>14s}"
         load = f"{other:10.2f}" if other is not None else f"{'-':>10s}"
         print(f"  {name:<38s} {1e3 * t / count:15.2f} {cpu} {t:10.2f}s {load}")
-    bare, py, fast, cold, warm, e_py, e_fast = rows
+    bare, py, fast, fast_p, cold, warm, e_py, e_fast = rows
     r_cpu, r_wall = fast[3] / bare[3], fast[2] / bare[2]
-    s_cold, s_best = fast[2] / cold[2], fast[2] / min(cold[2], warm[2])
+    s_cold, s_best = fast_p[2] / cold[2], fast_p[2] / min(cold[2], warm[2])
     r_eemd_cpu = e_fast[3] / e_py[3]
     ok = lambda good: "ok" if good else "MISSED"  # noqa: E731
     print(f"  numba serial / bare PyEMD (CPU)   = {r_cpu:5.3f}  (target <= {SERIAL_TARGET}: {ok(r_cpu <= SERIAL_TARGET)}); "
@@ -188,6 +211,12 @@ def main(argv=None):
     print(f"  pyemd serial / bare PyEMD (CPU)   = {py[3] / bare[3]:5.3f}")
     print(f"  numba serial / parallel, 1st call = {s_cold:5.2f}  (target >= {SPEEDUP_TARGET}: {ok(s_cold >= SPEEDUP_TARGET)})")
     print(f"  numba serial / parallel, best of 2 = {s_best:5.2f}  (target >= {SPEEDUP_TARGET}: {ok(s_best >= SPEEDUP_TARGET)})")
+    for call, (kids, parent) in zip(("1st", "2nd"), workers_cpu):
+        if kids > 0:
+            # the wall-time speed-up two free cores would give: serial CPU over the workers' CPU split evenly
+            print(f"  parallel {call} call: workers' CPU {kids:.2f} s + parent {parent:.2f} s (serial {fast_p[3]:.2f} s); "
+                  f"CPU-bound speed-up serial / (workers / {args.jobs} + parent) = "
+                  f"{fast_p[3] / (kids / args.jobs + parent):5.2f}")
     print(f"  numba EEMD / PyEMD EEMD (CPU)     = {r_eemd_cpu:5.3f}  (target <= {EEMD_TARGET}: "
           f"{ok(r_eemd_cpu <= EEMD_TARGET)}); {e_py[3] / e_fast[3]:.1f}x faster")
     print(f"  parallel features identical to serial: {identical}")

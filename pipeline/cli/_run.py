@@ -9,6 +9,8 @@ target speed -> everything logged to MLflow -> a summary table.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import time
 from pathlib import Path
 
@@ -64,7 +66,46 @@ def _factory(kw, families):
     return lambda: make_severity_pipeline(random_state=0, feature_columns=cols, **kw)
 
 
+def _process_age():
+    """Seconds since this process started (Linux ``/proc``), or None elsewhere."""
+    try:
+        with open("/proc/self/stat") as fh:
+            start = int(fh.read().rsplit(")", 1)[1].split()[19]) / os.sysconf("SC_CLK_TCK")
+        with open("/proc/uptime") as fh:
+            return float(fh.read().split()[0]) - start
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+class _Stages:
+    """Wall time per stage of the main job, summed over its intervals."""
+
+    def __init__(self):
+        self.seconds = {}
+
+    @contextlib.contextmanager
+    def __call__(self, name):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
+
+    def format(self, start_up, total):
+        rows = ([("start-up (interpreter, command line)", start_up)] if start_up is not None else [])
+        rows += list(self.seconds.items())
+        rows.append(("MLflow runs, metrics, figures and the rest", total - sum(self.seconds.values())))
+        width = max(len(name) for name, _ in rows)
+        return "\n".join(f"  {name:<{width}s} {sec:6.1f} s" for name, sec in rows)
+
+
 def run(args):
+    start_up = _process_age()
+    t0 = time.perf_counter()
+    return _main_job(args, _Stages(), t0, start_up)
+
+
+def _main_job(args, stage, t0, start_up):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -83,21 +124,21 @@ def run(args):
     from ._learn import format_summary
     from ._simulate import summarise
 
+    stage.seconds["imports (MLflow, torch, ...)"] = time.perf_counter() - t0
     progress = not args.no_progress
     tr = Tracker(args.tracking_uri, args.experiment)
     tr.client()
     work = Path(args.workdir)
-    t0 = time.perf_counter()
-    config = load_config(args.config)
-    batch = generate_batch(config, progress=progress, n_jobs=2)
-    path = write_dataset(batch, work / "default-sim", overwrite=True)
-    t_sim = time.perf_counter() - t0
+    with stage("simulate (2 processes)"):
+        config = load_config(args.config)
+        batch = generate_batch(config, progress=progress, n_jobs=2)
+        path = write_dataset(batch, work / "default-sim", overwrite=True)
     print(summarise(batch, path))
 
     settings = {k: v for k, v in DEFAULT_FEATURES.items() if k != "features"} | {"random_state": 0}
-    table = feature_table(batch, features="all", n_jobs=2, progress=progress, raw_statistics=True, **settings)
-    write_table(table, work / "default-features.parquet", overwrite=True)
-    t_feat = time.perf_counter() - t0 - t_sim
+    with stage("features (2 processes)"):
+        table = feature_table(batch, features="all", n_jobs=2, progress=progress, raw_statistics=True, **settings)
+        write_table(table, work / "default-features.parquet", overwrite=True)
     families = {f: family_columns(table, f) for f in FEATURE_FAMILIES}
     parts = condition_parts(table)
     table["speed_label"] = parts["speed_part"]
@@ -111,30 +152,34 @@ def run(args):
     with tr.run("main job", params={"dataset": str(path), "n_signals": batch.n_signals, **settings,
                                     "target_speed": target, **{f"default_{k}": v for k, v in DEFAULT_SEVERITY.items()}},
                 tags={"gearpipe.dataset_hash": h, "gearpipe.command": "run"}) as parent:
-        tr.log_metrics({"seconds_simulate": t_sim, "seconds_features": t_feat})
         for name, kw in _configurations().items():
             with tr.run(f"evaluate {name}", nested=True, params={"configuration": name}):
                 for task, train, test in tasks:
                     ref = reference_mask(table, test)
-                    res = score_task(table, train, test, _factory(kw, families), reference=ref,
-                                     fit_params=severity_fit_params)
+                    with stage("evaluate (4 configurations x held-out conditions)"):
+                        res = score_task(table, train, test, _factory(kw, families), reference=ref,
+                                         fit_params=severity_fit_params)
                     key = task.split(": ")[1]
                     tr.log_metrics({f"accuracy_{key}": res["accuracy"]})
                     rows.append({"configuration": name, "held out": task, "accuracy": res["accuracy"]})
         default_cols = families[DEFAULT_FEATURES["features"]]
         with tr.run("train default (all conditions)", nested=True, params=dict(DEFAULT_SEVERITY)):
-            pipe = fit_pipeline(make_severity_pipeline(random_state=0, feature_columns=default_cols,
-                                                       **DEFAULT_SEVERITY), table)
+            with stage("train the default on all conditions"):
+                pipe = fit_pipeline(make_severity_pipeline(random_state=0, feature_columns=default_cols,
+                                                           **DEFAULT_SEVERITY), table)
             feats = pipe.named_steps["features"]
-            tr.log_pickle(feats.feature_scaler_, "feature_scaler.pkl")
-            uri = log_severity_model(pipe, dict(table.attrs["features"], features=DEFAULT_FEATURES["features"]),
-                                     list(feats.feature_columns_) + list(feats.condition_columns_),
-                                     name=f"severity-{DEFAULT_SEVERITY['classifier']}", example_table=table)
+            with stage("log the model (MLflow)"):
+                tr.log_pickle(feats.feature_scaler_, "feature_scaler.pkl")
+                uri = log_severity_model(pipe, dict(table.attrs["features"], features=DEFAULT_FEATURES["features"]),
+                                         list(feats.feature_columns_) + list(feats.condition_columns_),
+                                         name=f"severity-{DEFAULT_SEVERITY['classifier']}", example_table=table)
         with tr.run("transfer default", nested=True, params={"ks": args.ks, "seeds": args.seeds}):
             pp = {k: v for k, v in DEFAULT_SEVERITY.items() if k != "classifier"}
-            curve = transfer_curve(table, ks=parse_list(args.ks, int), seeds=parse_list(args.seeds, int),
-                                   classifier=DEFAULT_SEVERITY["classifier"], by="speed_label",
-                                   target_conditions=[target], pipeline_params=dict(pp, feature_columns=default_cols))
+            with stage("transfer curve"):
+                curve = transfer_curve(table, ks=parse_list(args.ks, int), seeds=parse_list(args.seeds, int),
+                                       classifier=DEFAULT_SEVERITY["classifier"], by="speed_label",
+                                       target_conditions=[target],
+                                       pipeline_params=dict(pp, feature_columns=default_cols))
             summary = summarise_curve(curve)
             tr.log_table(summary, "transfer_summary.csv")
             fig = plot_transfer_curve(summary)
@@ -142,7 +187,8 @@ def run(args):
             tr.log_figure(fig, "accuracy_vs_k.png")
             fig.savefig(work / "accuracy_vs_k.png", dpi=110)
             plt.close(fig)
-        tr.log_metrics({"seconds_total": time.perf_counter() - t0})
+        tr.log_metrics({"seconds_" + name.split(" (")[0].replace(" ", "_"): sec
+                        for name, sec in stage.seconds.items()} | {"seconds_total": time.perf_counter() - t0})
     out = pd.DataFrame(rows).pivot(index="configuration", columns="held out", values="accuracy")
     out = out.reindex(list(_configurations()))
     out["mean"] = out.mean(axis=1)
@@ -157,6 +203,7 @@ def run(args):
     print()
     print(format_summary(summary))
     total = time.perf_counter() - t0
-    print(f"\nMLflow run {parent.info.run_id} in {tr.uri} (model {uri}); {total:.0f} s in all: "
-          f"simulate {t_sim:.0f} s, features {t_feat:.0f} s, models and tracking {total - t_sim - t_feat:.0f} s")
+    print(f"\nMLflow run {parent.info.run_id} in {tr.uri} (model {uri}); {total:.1f} s after start-up"
+          + (f", {total + start_up:.1f} s with it" if start_up is not None else "") + "; per stage:")
+    print(stage.format(start_up, total))
     return 0
