@@ -7,8 +7,8 @@ Usage::
 
 Writes two datasets of gear-like signals (mesh harmonics with modulation and
 noise, ``benchmarks/features.py``) to a temporary folder, 1000 windows of
-``--window`` samples per signal: the full one (``--windows``) and its first
-tenth (the baseline). Each runs ``gearpipe features DATASET --features paper
+``--window`` samples each, ``--windows`` in all over 100 signals: the full one
+and its first tenth (10 signals, the baseline). Each runs ``gearpipe features DATASET --features paper
 --method emd --window W`` (the 20 EMD features) in a child process of its
 own, which reports its peak resident set (``VmHWM`` of ``/proc/self/status``,
 file-backed pages of the memory-mapped dataset included), its wall and CPU
@@ -37,7 +37,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 TARGET_BYTES = 2 * 1024**3
-WINDOWS_PER_SIGNAL = 1000
+N_SIGNALS = 100
 
 # The child: run the command line in-process, then report its own peak and times.
 CHILD = r"""
@@ -95,8 +95,8 @@ def main(argv=None):
     ap.add_argument("--held", action="store_true", help="also run both sizes in one pass, every window held")
     args = ap.parse_args(argv)
 
-    n_signals = max(10, args.windows // WINDOWS_PER_SIGNAL)
-    n_times = WINDOWS_PER_SIGNAL * args.window
+    n_signals, per_signal = N_SIGNALS, max(1, args.windows // N_SIGNALS)
+    n_times = per_signal * args.window
     print(f"gearpipe features memory benchmark: {n_signals} signals x {n_times} samples (float32), windows of "
           f"{args.window} samples, EMD, the 20 paper features, --jobs {args.jobs}; {os.cpu_count()} CPU(s)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -111,7 +111,7 @@ def main(argv=None):
         for mode in modes:
             for key in ("baseline", "full"):
                 rows[mode, key] = run_child(mode, paths[key], tmp / f"{mode}-{key}.parquet", args.window, args.jobs)
-                rows[mode, key]["windows"] = sizes[key] * WINDOWS_PER_SIGNAL
+                rows[mode, key]["windows"] = sizes[key] * per_signal
         import pandas as pd
 
         same = all(pd.read_parquet(tmp / f"held-{k}.parquet").equals(pd.read_parquet(tmp / f"streamed-{k}.parquet"))

@@ -77,32 +77,49 @@ def _process_age():
         return None
 
 
+def _cpu_seconds():
+    """CPU seconds of this process and of its finished children (worker processes)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 class _Stages:
-    """Wall time per stage of the main job, summed over its intervals."""
+    """Wall and CPU time per stage of the main job, summed over its intervals.
+
+    CPU time counts the worker processes too; on a machine that other work
+    keeps busy it says what the stage costs better than wall time does.
+    """
 
     def __init__(self):
-        self.seconds = {}
+        self.seconds, self.cpu = {}, {}
+        self.t0, self.c0 = time.perf_counter(), _cpu_seconds()
 
     @contextlib.contextmanager
     def __call__(self, name):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu_seconds()
         try:
             yield
         finally:
             self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
+            self.cpu[name] = self.cpu.get(name, 0.0) + _cpu_seconds() - c0
 
-    def format(self, start_up, total):
-        rows = ([("start-up (interpreter, command line)", start_up)] if start_up is not None else [])
-        rows += list(self.seconds.items())
-        rows.append(("MLflow runs, metrics, figures and the rest", total - sum(self.seconds.values())))
-        width = max(len(name) for name, _ in rows)
-        return "\n".join(f"  {name:<{width}s} {sec:6.1f} s" for name, sec in rows)
+    def format(self, start_up, total, cpu_total):
+        # the CPU of this process before the job began is the start-up's
+        rows = ([("start-up (interpreter, command line)", start_up, self.c0)] if start_up is not None else [])
+        rows += [(name, sec, self.cpu.get(name)) for name, sec in self.seconds.items()]
+        rows.append(("MLflow runs, metrics, figures and the rest", total - sum(self.seconds.values()),
+                     cpu_total - sum(self.cpu.values())))
+        width = max(len(name) for name, _, _ in rows)
+        lines = [f"  {'stage':<{width}s} {'wall s':>7s} {'CPU s':>7s}"]
+        lines += [f"  {name:<{width}s} {sec:7.1f} " + (f"{cpu:7.1f}" if cpu is not None else f"{'-':>7s}")
+                  for name, sec, cpu in rows]
+        return "\n".join(lines)
 
 
 def run(args):
     start_up = _process_age()
-    t0 = time.perf_counter()
-    return _main_job(args, _Stages(), t0, start_up)
+    stage = _Stages()
+    return _main_job(args, stage, stage.t0, start_up)
 
 
 def _main_job(args, stage, t0, start_up):
@@ -125,6 +142,7 @@ def _main_job(args, stage, t0, start_up):
     from ._simulate import summarise
 
     stage.seconds["imports (MLflow, torch, ...)"] = time.perf_counter() - t0
+    stage.cpu["imports (MLflow, torch, ...)"] = _cpu_seconds() - stage.c0
     progress = not args.no_progress
     tr = Tracker(args.tracking_uri, args.experiment)
     tr.client()
@@ -205,5 +223,5 @@ def _main_job(args, stage, t0, start_up):
     total = time.perf_counter() - t0
     print(f"\nMLflow run {parent.info.run_id} in {tr.uri} (model {uri}); {total:.1f} s after start-up"
           + (f", {total + start_up:.1f} s with it" if start_up is not None else "") + "; per stage:")
-    print(stage.format(start_up, total))
+    print(stage.format(start_up, total, _cpu_seconds() - stage.c0))
     return 0
