@@ -1,4 +1,7 @@
 """A long feature extraction streams in parts of consecutive signals and still equals one pass."""
+import mmap
+import os
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -46,3 +49,23 @@ def test_streamed_root_seed_drawn_once(dataset, monkeypatch):
     monkeypatch.setattr(_table, "_STREAM_SAMPLES", 2**40)
     again = feature_table(dataset, random_state=streamed.attrs["features"]["random_state_entropy"], **kwargs)
     pd.testing.assert_frame_equal(again, streamed)
+
+
+def _rss_file_mib():
+    with open("/proc/self/status") as fh:
+        return next(int(line.split()[1]) / 1024 for line in fh if line.startswith("RssFile:"))
+
+
+@pytest.mark.skipif(not hasattr(mmap, "MADV_DONTNEED") or not os.path.exists("/proc/self/status"),
+                    reason="needs madvise and /proc (Linux)")
+def test_release_pages_drops_a_read_map(tmp_path):
+    from gearpipe.io._dataset import release_pages
+
+    np.save(tmp_path / "x.npy", np.ones((40, 250_000), np.float32))  # 40 MB
+    x = np.load(tmp_path / "x.npy", mmap_mode="r")
+    assert float(x.sum()) == 1e7  # every page read, so resident
+    before = _rss_file_mib()
+    release_pages(x[3:5])  # a view releases the whole map
+    assert before - _rss_file_mib() > 30
+    assert float(x[-1].sum()) == 250_000  # read again from the page cache
+    release_pages(np.ones(3))  # any other array: nothing to do
