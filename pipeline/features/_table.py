@@ -280,6 +280,7 @@ def _stream_parts(batch, window, hop, window_revs, hop_revs):
 
 def _streamed(batch, parts, kwargs):
     """:func:`feature_table` of ``batch`` part by part, as one table."""
+    from .._parallel import progress_bar
     from ..io._dataset import release_pages
     from ._extract import _entropy
 
@@ -288,11 +289,15 @@ def _streamed(batch, parts, kwargs):
         kwargs["random_state"] = _entropy(random_state)  # one root seed for all parts
     if kwargs["window_revs"]:
         kwargs["gear_teeth"] = _teeth(batch, kwargs["gear_teeth"])  # from the whole dataset
+    show, kwargs["progress"] = kwargs["progress"], False  # one bar over the signals, not one per part
     tables, offset = [], 0
-    for a, b in parts:
-        tables.append(feature_table(batch.subset(np.arange(a, b)), _signal_offset=offset, **kwargs))
-        offset += len(tables[-1])
-        release_pages(batch.signals)
+    with progress_bar(show, total=batch.n_signals, unit="signal", desc=f"features ({len(parts)} parts)",
+                      dynamic_ncols=True) as bar:
+        for a, b in parts:
+            tables.append(feature_table(batch.subset(np.arange(a, b)), _signal_offset=offset, **kwargs))
+            offset += len(tables[-1])
+            release_pages(batch.signals)
+            bar.update(b - a)
     table = pd.concat(tables, axis=0, ignore_index=True)
     table.attrs = {"features": dict(tables[0].attrs["features"], random_state=random_state)}
     return table

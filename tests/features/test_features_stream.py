@@ -69,3 +69,10 @@ def test_release_pages_drops_a_read_map(tmp_path):
     assert before - _rss_file_mib() > 30
     assert float(x[-1].sum()) == 250_000  # read again from the page cache
     release_pages(np.ones(3))  # any other array: nothing to do
+
+
+def test_streamed_progress_counts_signals(dataset, monkeypatch, capsys):
+    monkeypatch.setattr(_table, "_STREAM_SAMPLES", dataset.n_samples)
+    feature_table(dataset, window=1024, method="wpt", progress=True)
+    err = capsys.readouterr().err
+    assert f"{dataset.n_signals}/{dataset.n_signals}" in err and "4 parts" in err
