@@ -35,8 +35,8 @@ condition starts with healthy data) and no configuration is scored on it.
 
 Configurations, all measured in the same run on the same windows: the
 default; each working-condition correction (nap, regression, reference,
-none); each feature family (paper, indicators, all); each classifier;
-the condition columns on; and the plain baseline: logistic regression on
+none); each feature family; each classifier; the condition columns on; no
+feature selection; and the plain baseline: logistic regression on
 seven raw-window statistics. Feature tables are cached under
 ``runs/cache/new_conditions/``.
 """
@@ -134,6 +134,7 @@ def configurations(table, default):
     for c in ("elm", "mlp", "logreg", "rf"):
         configs[f"classifier {c}"] = make(classifier=c, classifier_params=None)
     configs["conditions appended"] = make(conditions=True)
+    configs["select none"] = make(select="none")
     configs["baseline: logreg on 7 raw statistics"] = make_raw_baseline
     return configs
 

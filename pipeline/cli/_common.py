@@ -111,6 +111,10 @@ def add_model_args(p):
                    "and load, healthy reference windows per condition (a 'reference' column), or none "
                    f"(default: {d['projection']})")
     p.add_argument("--no-projection", action="store_true", help="the same as --projection none")
+    p.add_argument("--select", default=d["select"], choices=("none", "stable"),
+                   help="'stable' keeps the features that the training recordings of one class (other conditions, "
+                   f"other repetitions) move less than {d['max_condition_ratio']} times their class differences "
+                   f"(at least {d['min_features']}); 'none' keeps every feature (default: {d['select']})")
     cond = p.add_mutually_exclusive_group()
     cond.add_argument("--conditions", dest="conditions", action="store_true", default=d["conditions"],
                       help="append speed and load (scaled by a physical range) as features"

@@ -41,12 +41,12 @@ def _pipeline_factory(args):
     from ..models import make_severity_pipeline
 
     return lambda: make_severity_pipeline(args.model, projection=projection_of(args), conditions=args.conditions,
-                                          random_state=args.seed)
+                                          select=args.select, random_state=args.seed)
 
 
 def _model_params(args):
     return {"model": args.model, "projection": projection_of(args), "conditions": args.conditions,
-            "seed": args.seed}
+            "select": args.select, "seed": args.seed}
 
 
 def _log_params(params):
@@ -318,7 +318,7 @@ def run_transfer(args):
                                seeds=seeds, target_conditions=targets, by=args.by, label=label,
                                progress=not args.no_progress, split=args.target_split, gap=args.gap,
                                pipeline_params={"projection": projection_of(args),
-                                                "conditions": args.conditions})
+                                                "conditions": args.conditions, "select": args.select})
         if curve.attrs.get("dropped_ks"):
             _log_params({"dropped_ks": curve.attrs["dropped_ks"]})
         summary = summarise_curve(curve)

@@ -50,8 +50,9 @@ def _configurations():
     return {
         "default": dict(DEFAULT_SEVERITY, family=DEFAULT_FEATURES["features"]),
         "paper chain (EMD features, NAP, conditions, ELM)": dict(classifier="elm", projection="nap",
-                                                                 conditions=True, family="paper"),
-        "paper chain, MLP": dict(classifier="mlp", projection="nap", conditions=True, family="paper"),
+                                                                 conditions=True, family="paper", select="none"),
+        "paper chain, MLP": dict(classifier="mlp", projection="nap", conditions=True, family="paper",
+                                 select="none"),
         "baseline: logreg on 7 raw statistics": "baseline",
     }
 

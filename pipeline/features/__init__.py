@@ -52,6 +52,7 @@ from ._table import (
     DEFAULT_FEATURES,
     DECOMPOSE_INPUTS,
     FEATURE_FAMILIES,
+    LEVEL_FEATURES,
     INDICATOR_PREFIX,
     family_columns,
     feature_columns,
@@ -114,6 +115,7 @@ __all__ = [
     # feature tables: windows, families, settings
     "DEFAULT_FEATURES",
     "FEATURE_FAMILIES",
+    "LEVEL_FEATURES",
     "DECOMPOSE_INPUTS",
     "INDICATOR_PREFIX",
     "feature_table",

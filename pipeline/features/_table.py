@@ -33,9 +33,13 @@ from ._vector import CONDITION_COLUMNS, FEATURE_NAMES
 __all__ = ["DEFAULT_FEATURES", "FEATURE_FAMILIES", "DECOMPOSE_INPUTS", "INDICATOR_PREFIX", "feature_table", "feature_columns",
            "features_from_settings", "usable_harmonics", "family_columns"]
 
-FEATURE_FAMILIES = ("paper", "indicators", "sidebands", "all")
+FEATURE_FAMILIES = ("paper", "indicators", "sidebands", "all", "scale_free")
+#: Features that grow with the signal's level (sensor gain, transmission path, load): the
+#: 'scale_free' family is 'all' without them.
+LEVEL_FEATURES = ("c1_mean", "c1_std", "c1_rms", "c1_sqrt_amplitude", "c1_mean_abs", "c1_peak",
+                  "c1_peak_to_peak", "c1_energy", "c2_energy", "ind_si")
 #: The feature settings that won the cross-condition suite (benchmarks/new_conditions.py; README).
-DEFAULT_FEATURES = {"features": "sidebands", "window_revs": 4, "samples_per_rev": 512, "method": "emd",
+DEFAULT_FEATURES = {"features": "scale_free", "window_revs": 4, "samples_per_rev": 512, "method": "emd",
                     "n_components": 4}
 #: What the paper family decomposes: the window, or its TSA residual / difference signal repeated.
 DECOMPOSE_INPUTS = ("signal", "residual", "difference")
@@ -75,15 +79,16 @@ def feature_columns(table):
 
 
 def family_columns(table, family):
-    """The columns of one feature family ('paper', 'indicators', 'sidebands', 'all') in a feature table.
+    """The columns of one feature family ('paper', 'indicators', 'sidebands', 'all', 'scale_free') in a feature table.
 
     Parameters
     ----------
     table : DataFrame
         A feature table.
-    family : {'paper', 'indicators', 'sidebands', 'all'}
+    family : {'paper', 'indicators', 'sidebands', 'all', 'scale_free'}
         The paper's 20 features, the gear condition indicators, only the
-        mean sideband ratios, or both families.
+        mean sideband ratios, both families, or both without the features
+        that scale with the signal's level (:data:`LEVEL_FEATURES`).
 
     Returns
     -------
@@ -100,6 +105,7 @@ def family_columns(table, family):
     paper = [c for c in cols if c in FEATURE_NAMES]
     ind = [c for c in cols if str(c).startswith(INDICATOR_PREFIX)]
     chosen = {"paper": paper, "indicators": ind, "all": paper + ind,
+              "scale_free": [c for c in paper + ind if c not in LEVEL_FEATURES],
               "sidebands": [c for c in ind if c.startswith(INDICATOR_PREFIX + "log_sbr_mean")]}[family]
     if not chosen:
         raise ParameterError(f"The table holds no column of the {family!r} family; it has {cols}.")
@@ -185,12 +191,14 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
     ----------
     batch : SignalBatch
         Signals with their metadata (and speed profile or tach, for windows in revolutions).
-    features : {'paper', 'indicators', 'sidebands', 'all'}, default='paper'
+    features : {'paper', 'indicators', 'sidebands', 'all', 'scale_free'}, default='paper'
         The feature families: the method paper's 20 decomposition features;
         the gear condition indicators of the window's TSA (FM0, FM4, M6A,
         M8A, NA4, NB4, ER, SLF, SI and the four mean log sideband ratios of
         :func:`mean_sideband_ratios`); the four mean sideband ratios alone;
-        or the paper's and the indicators together.
+        the paper's and the indicators together; or those without the ones
+        that scale with the signal's level (:data:`LEVEL_FEATURES`: a gain,
+        a transmission path or a load changes them without any fault).
     method, n_components, random_state
         The decomposition of the paper family (:func:`extract_features`).
     window, hop : int or None
@@ -219,6 +227,9 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         Also the seven raw statistics of each window (columns
         :data:`gearpipe.models.RAW_STAT_COLUMNS`, for the plain baseline); not
         feature columns.
+    _signal_offset : int or None, default=None
+        Internal (streamed extraction): the index of this part's first window
+        in the whole table, so that each window keeps its own random stream.
 
     Returns
     -------
@@ -283,7 +294,7 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         z = _teeth(batch, gear_teeth)
         harmonics = tuple(harmonics) if harmonics is not None else usable_harmonics(z, spr)
         settings.update(gear_teeth=z, harmonics=list(harmonics))
-    if features in ("paper", "all"):
+    if features in ("paper", "all", "scale_free"):
         x = _decompose_input(sig, revs, spr, z, decompose_input) if angle else sig
         paper = extract_features(x.astype(np.float64), method=method, n_components=n_components,
                                  random_state=random_state, n_jobs=n_jobs, client=client, progress=progress,
@@ -300,9 +311,11 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
     cond = [c for c in CONDITION_COLUMNS if c in meta.columns]
     meta = meta.loc[:, cond + [c for c in meta.columns if c not in cond]]
     table = pd.concat(parts + [meta], axis=1)
+    if features == "scale_free":
+        table = table.drop(columns=[c for c in LEVEL_FEATURES if c in table.columns])
     # n_times: the length the features were computed on (samples, or angle samples for revolutions)
     table.attrs["features"] = settings | {"feature_names": feature_columns(table), "n_times": int(windows.n_samples)}
-    if features in ("paper", "all"):
+    if features in ("paper", "all", "scale_free"):
         table.attrs["features"]["random_state_entropy"] = paper.attrs["features"]["random_state_entropy"]
     return table
 
@@ -329,7 +342,7 @@ def _streamed(batch, parts, kwargs):
     from ._extract import _entropy
 
     random_state = kwargs["random_state"]
-    if kwargs["features"] in ("paper", "all"):
+    if kwargs["features"] in ("paper", "all", "scale_free"):
         kwargs["random_state"] = _entropy(random_state)  # one root seed for all parts
     if kwargs["window_revs"]:
         kwargs["gear_teeth"] = _teeth(batch, kwargs["gear_teeth"])  # from the whole dataset

@@ -40,7 +40,8 @@ def _columns(df, names, what):
 
 #: The classifier settings that won the cross-condition suite (benchmarks/new_conditions.py; README):
 #: keyword arguments of :func:`make_severity_pipeline`.
-DEFAULT_SEVERITY = {"classifier": "rf", "classifier_params": None, "projection": "none", "conditions": False}
+DEFAULT_SEVERITY = {"classifier": "rf", "classifier_params": None, "projection": "none", "conditions": False,
+                    "select": "stable", "max_condition_ratio": 0.3, "min_features": 10}
 
 #: Working-condition corrections of :class:`SeverityFeatures`.
 PROJECTIONS = ("nap", "regression", "reference", "none")
@@ -288,7 +289,7 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
 
 def make_severity_pipeline(classifier="rf", *, projection="none", conditions=False, random_state=None,
                            classifier_params=None, n_components="auto", feature_columns=None,
-                           condition_ranges=None, select="none", max_condition_ratio=0.5):
+                           condition_ranges=None, select="stable", max_condition_ratio=0.3, min_features=10):
     """The whole learning half as an sklearn Pipeline: features -> condition correction -> classifier.
 
     The defaults are :data:`DEFAULT_SEVERITY`, the configuration that won the
@@ -313,11 +314,13 @@ def make_severity_pipeline(classifier="rf", *, projection="none", conditions=Fal
         Feature columns; None: every feature column of the training table.
     condition_ranges : dict or None
         Physical range per condition column (see :class:`SeverityFeatures`).
-    select : {'none', 'stable'}, default='none'
-        Keep only the features the training conditions move little against the
-        classes (see :class:`SeverityFeatures`).
-    max_condition_ratio : float, default=0.5
+    select : {'none', 'stable'}, default='stable'
+        Keep only the features the training recordings of a class move little
+        against the classes (see :class:`SeverityFeatures`).
+    max_condition_ratio : float, default=0.3
         The ratio for ``select='stable'``.
+    min_features : int, default=10
+        The most stable features ``select='stable'`` keeps whatever their ratio.
 
     Returns
     -------
@@ -330,7 +333,7 @@ def make_severity_pipeline(classifier="rf", *, projection="none", conditions=Fal
     feats = SeverityFeatures(feature_columns=feature_columns,
                              condition_columns=CONDITION_COLUMNS if conditions else (),
                              projection=projection, n_components=n_components, condition_ranges=condition_ranges,
-                             select=select, max_condition_ratio=max_condition_ratio)
+                             select=select, max_condition_ratio=max_condition_ratio, min_features=min_features)
     return Pipeline([("features", feats), ("classifier", clf)])
 
 

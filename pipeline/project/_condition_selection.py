@@ -97,7 +97,23 @@ class ConditionStableSelector(TransformerMixin, BaseEstimator):
         self.min_features = min_features
 
     def fit(self, X, y=None, condition=None, groups=None):
-        """Measure the ratios on training features ``X`` with labels ``y``, ``condition`` and ``groups``."""
+        """Measure the ratios on the training features.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, n_features)
+            Training features.
+        y : array_like, shape (n_samples,)
+            Class labels.
+        condition : array_like, shape (n_samples,)
+            Operating-condition labels.
+        groups : array_like of shape (n_samples,) or None, default=None
+            Recording ids (see :func:`condition_stability`); None: the conditions.
+
+        Returns
+        -------
+        self : ConditionStableSelector
+        """
         if y is None or condition is None:
             raise ParameterError("ConditionStableSelector.fit needs the class labels y and the condition labels.")
         check_range("max_ratio", self.max_ratio, 0, np.inf, low_inclusive=False)
@@ -113,7 +129,17 @@ class ConditionStableSelector(TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X):
-        """Keep the selected columns of ``X`` (n_samples, n_features_in_)."""
+        """Keep the selected columns.
+
+        Parameters
+        ----------
+        X : array_like, shape (n_samples, n_features_in_)
+            Features in the order seen in ``fit``.
+
+        Returns
+        -------
+        ndarray, shape (n_samples, n_selected)
+        """
         check_is_fitted(self, "support_")
         X = np.asarray(X)
         if X.ndim != 2 or X.shape[1] != self.n_features_in_:
