@@ -28,7 +28,10 @@ def trained(tmp_path_factory):
                                   {"method": "wpt", "n_components": 4, "random_state": 0, "window": 0})
     write_table(table, root / "demo.parquet")
     uri = f"sqlite:///{root / 'mlflow.db'}"
-    code = main(["train", str(root / "demo.parquet"), "--model", "logreg", "--no-projection", "--cv", "2",
+    # --select none: the demo's features move with its frequency sets, which the default selection
+    # reads as a nuisance; this test is about the model's portability
+    code = main(["train", str(root / "demo.parquet"), "--model", "logreg", "--no-projection", "--select", "none",
+                 "--cv", "2",
                  "--register", "demo-severity", "--tracking-uri", uri, "--no-progress", "-q"])
     assert code == 0
     return {"root": root, "uri": uri, "table": table}

@@ -179,7 +179,8 @@ def test_target_only_single_condition_switches_projection_off():
     rng = np.random.default_rng(2)
     source = _table(rng, 30, conditions=("a", "c"))
     target = _table(rng, 30, offset=DELTA, prefix="t", conditions=("b",))
-    pipe = fit_pipeline(make_severity_pipeline("logreg", projection="nap", conditions=True, random_state=0), source)
+    pipe = fit_pipeline(make_severity_pipeline("logreg", projection="nap", conditions=True, select="none",
+                                               random_state=0), source)
     assert pipe[0].projection_ is not None
     adapt_idx, test_idx = few_shot_split(target, 5, random_state=0)
     with pytest.warns(UserWarning, match=r"come from 1 condition\(s\) in 'condition'; it is switched off"):
