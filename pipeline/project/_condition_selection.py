@@ -133,8 +133,8 @@ class ConditionStableSelector(TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array_like, shape (n_samples, n_features_in_)
-            Features in the order seen in ``fit``.
+        X : array_like, shape (n_samples, n_features)
+            Features, the same columns in the same order as in ``fit``.
 
         Returns
         -------
