@@ -70,15 +70,16 @@ def add_diagnose(gap_subparsers):
 def _effect_names(text):
     """The names of --effects, checked against the effect library (None: all)."""
     from .._validation import ParameterError, check_option
-    from ..gap import EFFECTS
+    from ..gap import EFFECTS, IN_MODEL_EFFECTS
 
     names = parse_list(text)
     if names is None:
         return None
+    library = sorted(EFFECTS) + sorted(IN_MODEL_EFFECTS)
     if not names:
-        raise ParameterError(f"--effects {text!r} names no effect; the library has {sorted(EFFECTS)}.")
+        raise ParameterError(f"--effects {text!r} names no effect; the library has {library}.")
     for name in names:
-        check_option("--effects", name, sorted(EFFECTS))
+        check_option("--effects", name, library)
     return names
 
 
@@ -137,8 +138,10 @@ def add_benchmark(gap_subparsers):
     p.add_argument("--jobs", type=positive_int, default=1,
                    help="cases run in this many processes at once (default: 1; the results do not depend on it)")
     p.add_argument("--no-hidden", action="store_true", help="skip the hidden-effect cases (run the controls only)")
-    p.add_argument("--controls", default="null,tip_relief,square_law,notch",
-                   help="comma-separated control cases, or 'none' (default: null,tip_relief,square_law,notch)")
+    p.add_argument("--controls", default="null,square_law,notch,tip_relief,model_6dof",
+                   help="comma-separated control cases (null, square_law, notch: no effect may be named) and "
+                        "in-model cases (tip_relief, model_6dof: the in-model candidate must be named), or 'none' "
+                        "(default: all five)")
     p.add_argument("--control-sizes", default="36,72,144", metavar="N,...",
                    help="signals a side of the controls (default: 36,72,144)")
     p.add_argument("--out", help="also write the table of cases to this CSV file (the controls to *-controls.csv)")
@@ -151,13 +154,13 @@ def add_benchmark(gap_subparsers):
 def _control_names(text):
     """The names of --controls, checked against the control cases ([] for 'none')."""
     from .._validation import check_option
-    from ..gap._benchmark import CONTROL_CASES
+    from ..gap._benchmark import CONTROL_CASES, IN_MODEL_CASES
 
     names = parse_list(text) or []
     if names == ["none"]:
         return []
     for name in names:
-        check_option("--controls", name, list(CONTROL_CASES))
+        check_option("--controls", name, list(CONTROL_CASES) + list(IN_MODEL_CASES))
     return names
 
 

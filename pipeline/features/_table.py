@@ -86,7 +86,7 @@ def usable_harmonics(z, samples_per_rev, sidebands=_SIDEBANDS):
 
 
 def _teeth(batch, gear_teeth):
-    """Teeth of the input-shaft gear: the argument, meta['z1'], or the generator's configuration."""
+    """Teeth of the input-shaft gear: the argument, meta['z1'], the generator's configuration, or mesh_hz / speed_hz."""
     if gear_teeth is not None:
         return ensure_int("gear_teeth", gear_teeth, minimum=2)
     if "z1" in batch.meta.columns:
@@ -96,6 +96,12 @@ def _teeth(batch, gear_teeth):
     pair = (batch.info.get("generator") or {}).get("pair") or {}
     if "z1" in pair:
         return int(pair["z1"])
+    if {"mesh_hz", "speed_hz"} <= set(batch.meta.columns):  # z1 = mesh frequency / shaft speed
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.unique(np.rint(pd.to_numeric(batch.meta["mesh_hz"], errors="coerce").to_numpy(float)
+                                  / pd.to_numeric(batch.meta["speed_hz"], errors="coerce").to_numpy(float)))
+        if z.size == 1 and np.isfinite(z[0]) and z[0] >= 2:
+            return int(z[0])
     raise ParameterError(
         "The indicator family needs the teeth of the gear on the input shaft: pass gear_teeth= (--gear-teeth), "
         "or give the dataset a meta column 'z1'.")

@@ -1,7 +1,8 @@
 """Sim-to-real gap diagnosis: effect library, gap measures, calibration and ranking.
 
 Effects (:data:`EFFECTS`) add what the simulator leaves out to a simulated
-:class:`~gearpipe.io.SignalBatch`; measures quantify how far a simulated
+:class:`~gearpipe.io.SignalBatch`; in-model effects (:data:`IN_MODEL_EFFECTS`)
+re-simulate it with a changed mesh or model; measures quantify how far a simulated
 dataset is from a recorded one (:func:`task_gap`, after :func:`check_compatible`);
 :func:`calibrate_effect`, :func:`rank_effects`
 and :func:`diagnose_effects` fit each candidate effect to the recording and
@@ -19,6 +20,7 @@ from ._space import param_space
 from ._task import Compatibility, check_compatible, task_gap
 from ._effects import (
     EFFECTS,
+    IN_MODEL_EFFECTS,
     AdditiveNoise,
     BacklashRattle,
     BearingTone,
@@ -31,6 +33,7 @@ from ._effects import (
     TransmissionPath,
     register_effect,
 )
+from ._inmodel import DynamicModel, FaultGeometry, InModelEffect, MeshBacklash, MeshDamping, MeshTipRelief, resimulate
 from ._measures import (
     DomainAUCResult,
     MMDResult,
@@ -46,7 +49,15 @@ from ._measures import (
 __all__ = [
     "Effect",
     "EFFECTS",
+    "IN_MODEL_EFFECTS",
     "register_effect",
+    "InModelEffect",
+    "MeshTipRelief",
+    "MeshBacklash",
+    "MeshDamping",
+    "DynamicModel",
+    "FaultGeometry",
+    "resimulate",
     "TransmissionPath",
     "AdditiveNoise",
     "SpeedFluctuation",

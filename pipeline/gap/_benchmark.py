@@ -35,7 +35,8 @@ from ._localise import localise_gap
 from ._space import param_space
 
 __all__ = ["BENCHMARK_CONFIG", "benchmark_batches", "gap_benchmark", "summarise_benchmark", "format_benchmark",
-           "TARGETS", "CONTROL_CASES", "CONTROL_SIZES", "control_benchmark", "summarise_controls", "format_controls"]
+           "TARGETS", "CONTROL_CASES", "CONTROL_SIZES", "IN_MODEL_CASES", "IN_MODEL_TRUTH", "control_benchmark",
+           "summarise_controls", "format_controls"]
 
 #: Overrides of the default simulation for the benchmark's two datasets.
 BENCHMARK_CONFIG = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 12,
@@ -309,10 +310,16 @@ def log_benchmark(cases, tracker, *, run_name="gap-benchmark", params=None, cont
 #: The control cases: a 'recording' with no gap, or with a difference no effect of the library represents.
 CONTROL_CASES = {
     "null": "another seed of the same design (no gap)",
-    "tip_relief": "the simulator's linear tip relief, 10 um over 3 mm, on both gears (an in-mesh difference)",
     "square_law": "a square-law sensor nonlinearity, x + 0.3 x^2 / rms(x) (even harmonics, skewness)",
     "notch": "a transmission anti-resonance: a notch of Q 3 at 3.62 times the mesh frequency",
 }
+#: Hidden in-mesh differences that an in-model candidate represents: case -> (description, the effect to name).
+IN_MODEL_CASES = {
+    "tip_relief": ("the simulator's linear tip relief, 10 um over 3 mm, on both gears", "MeshTipRelief"),
+    "model_6dof": ("the 6-DOF model (bearing sensor) against a 1-DOF simulation", "DynamicModel"),
+}
+#: What the in-model cases hide, as the named effect's parameters should give it back (value, relative tolerance).
+IN_MODEL_TRUTH = {"tip_relief": {"amount_um": 10.0, "length_mm": 3.0}, "model_6dof": {"model_index": 3}}
 #: Signals a side of the controls (the issue's sizes).
 CONTROL_SIZES = (36, 72, 144)
 #: The issue's target for the controls: at most this share names an effect, at every size.
@@ -331,6 +338,8 @@ def _control_recording(case, real_base, cfg, seed):
         return real_base
     if case == "tip_relief":
         return generate_batch(dict(cfg, seed=seed + 1, relief={"amount": 10e-6, "length": 3e-3}), progress=False)
+    if case == "model_6dof":
+        return generate_batch(dict(cfg, seed=seed + 1, model="6dof"), progress=False)
     x = np.asarray(real_base.signals, dtype=float)
     if case == "square_law":
         rms = np.sqrt(np.mean(x**2, axis=-1, keepdims=True))
@@ -343,7 +352,7 @@ def _control_recording(case, real_base, cfg, seed):
 
 
 def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=(0,), measure="mmd", budget=40,
-                      n_boot=30, n_jobs=1, progress=None, config=None):
+                      n_boot=30, n_jobs=1, progress=None, config=None, effects=None):
     """The false-named rate: diagnoses of 'recordings' with no gap, or a gap no library effect represents.
 
     For every size (signals a side), seed and case of :data:`CONTROL_CASES`,
@@ -351,6 +360,9 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
     independent one (seed ``2 * seed + 1``) are diagnosed with the whole
     library as candidates.  A null case should answer 'no significant gap';
     no case should name an effect (the library holds none of their causes).
+    The in-model cases of :data:`IN_MODEL_CASES` (a hidden tip relief, a
+    6-DOF 'recording') should name their in-model candidate instead, with
+    the hidden parameters given back.
 
     Parameters
     ----------
@@ -358,7 +370,7 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
         Signals a side, multiples of the simulation's (condition, class)
         groups (2 in :data:`BENCHMARK_CONFIG`).
     cases : sequence of str
-        Names in :data:`CONTROL_CASES`.
+        Names in :data:`CONTROL_CASES` and :data:`IN_MODEL_CASES`.
     seeds : sequence of int, default=(0,)
     measure, budget, n_boot
         Passed to :func:`diagnose_gap`.
@@ -368,6 +380,9 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
         Called with each finished row (a dict).
     config : dict, optional
         The simulation, by default :data:`BENCHMARK_CONFIG` (its repetitions set from the size).
+    effects : sequence, optional
+        The candidates of every diagnosis; by default :func:`diagnose_gap`'s
+        (the library and the in-model effects).
 
     Returns
     -------
@@ -376,13 +391,17 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
         ``verdict``, ``named`` (an effect was named: a false naming),
         ``no_gap`` (the answer was 'no significant gap'), ``pvalue_baseline``,
         ``auc_baseline``, ``best`` and ``best_low`` (the top-ranked candidate
-        and the lower end of its shrinkage interval), ``seconds``.
+        and the lower end of its shrinkage interval), ``expected`` (the
+        in-model effect an in-model case should name, '' for a control),
+        ``correct`` (an in-model case named it first), ``param_error`` (its
+        largest relative parameter error against :data:`IN_MODEL_TRUTH`),
+        ``headline``, ``seconds``.
     """
     from ..simulate import default_config, generate_batch
 
-    unknown = [c for c in cases if c not in CONTROL_CASES]
+    unknown = [c for c in cases if c not in CONTROL_CASES and c not in IN_MODEL_CASES]
     if unknown:
-        raise ParameterError(f"Unknown control cases {unknown}; choose from {list(CONTROL_CASES)}.")
+        raise ParameterError(f"Unknown control cases {unknown}; choose from {list(CONTROL_CASES) + list(IN_MODEL_CASES)}.")
     cfg = default_config()
     cfg.update(BENCHMARK_CONFIG if config is None else config)
     n_groups = ((1 + (len(cfg["severities"]) - 1) * len(cfg["fault_types"])) * len(cfg["speeds"])
@@ -401,18 +420,35 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
             base = generate_batch(dict(cfg, seed=2 * seed + 1), progress=False)
             for case in cases:
                 real = _control_recording(case, base, cfg, 2 * seed)
-                specs.append((case, n, seed, sim, real, measure, budget, n_boot))
+                specs.append((case, n, seed, sim, real, measure, budget, n_boot, effects))
     return pd.DataFrame(_run_cases(_run_control, specs, n_jobs, progress))
 
 
-def _run_control(case, n, seed, sim, real, measure, budget, n_boot):
+def _in_model_error(case, named, sim):
+    """Largest relative error of the named in-model effect's parameters against :data:`IN_MODEL_TRUTH`."""
+    from ._inmodel import _active_half
+
+    truth, p = IN_MODEL_TRUTH[case], named["params"]
+    if case == "tip_relief":
+        length_mm = p["length_fraction"] * _active_half(sim.info["generator"]) * 1e3
+        return max(abs(p["amount_um"] / truth["amount_um"] - 1), abs(length_mm / truth["length_mm"] - 1))
+    return float(p["model_index"] != truth["model_index"])
+
+
+def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None):
     t0 = time.perf_counter()
-    case_seed = 7919 * seed + 31 * n + list(CONTROL_CASES).index(case)
+    case_seed = 7919 * seed + 31 * n + (list(CONTROL_CASES) + list(IN_MODEL_CASES)).index(case)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        d = diagnose_gap(sim, real, measure=measure, budget=budget, n_boot=n_boot, random_state=case_seed)
+        d = diagnose_gap(sim, real, effects=effects, measure=measure, budget=budget, n_boot=n_boot,
+                         random_state=case_seed)
     top = d.ranking.iloc[0] if len(d.ranking) else None
+    expected = IN_MODEL_CASES[case][1] if case in IN_MODEL_CASES else ""
+    correct = bool(expected) and bool(d.effects) and d.effects[0]["name"] == expected
     return {
+        "expected": expected, "correct": correct,
+        "param_error": _in_model_error(case, d.effects[0], sim) if correct else np.nan,
+        "headline": d.headline,
         "case": case, "n_side": int(n), "seed": int(seed), "status": d.status, "verdict": d.verdict,
         "named": bool(d.effects), "no_gap": d.status == "no significant gap",
         "pvalue_baseline": float(d.measures.loc["mmd", "pvalue_baseline"]),
@@ -433,6 +469,9 @@ def summarise_controls(controls):
         ``n_cases``, ``null_no_gap_rate`` (NaN without null cases), ``passed``
         (false-named rate <= :data:`FALSE_NAMED_TARGET`).
     """
+    if "expected" in controls.columns:  # the in-model cases should name an effect: not controls
+        controls = controls[controls["expected"].fillna("") == ""]
+
     def rates(df):
         null = df[df["case"] == "null"]
         return {"false_named_rate": float(df["named"].mean()), "n_cases": int(len(df)),
@@ -447,6 +486,7 @@ def summarise_controls(controls):
 def format_controls(controls):
     """The controls as plain text: per diagnosis, then the false-named rate per size."""
     cols = ["case", "n_side", "seed", "status", "verdict", "pvalue_baseline", "auc_baseline", "best", "best_low"]
+    cols += [c for c in ("correct", "param_error") if c in controls.columns]
     return "\n".join([controls[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"), "",
                       f"false-named rate per size (target <= {FALSE_NAMED_TARGET:g} at every size):",
                       summarise_controls(controls).to_string(float_format=lambda v: f"{v:.3f}")])

@@ -85,7 +85,7 @@ from .._validation import (
     ensure_int,
     validate_type,
 )
-from ._effects import EFFECTS, Effect
+from ._effects import EFFECTS, IN_MODEL_EFFECTS, Effect
 from ._measures import _mmd2_unbiased, domain_classifier_auc
 from ._space import param_space, to_params
 
@@ -173,8 +173,9 @@ def _check_seed(random_state):
 
 def _resolve_effect(effect, name="effect"):
     if isinstance(effect, str):
-        check_option(name, effect, sorted(EFFECTS))
-        return EFFECTS[effect]()
+        library = {**EFFECTS, **IN_MODEL_EFFECTS}
+        check_option(name, effect, sorted(library))
+        return library[effect]()
     if isinstance(effect, type) and issubclass(effect, Effect):
         return effect()
     return validate_type(name, effect, Effect, "Effect (an instance, a subclass or a name in EFFECTS)")
@@ -349,10 +350,16 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
         apply_seed, score_seed, cache = resume["apply_seed"], resume["score_seed"], resume["cache"]
     score_before = _score(Xs0, Xr, measure, score_seed)
     n_cols = Xr.shape[1]
+    # a re-simulating effect searches on a few signals spread over the grid (one evaluation is a simulation)
+    search_batch = sim_batch
+    n_search = getattr(effect, "search_rows", None) if getattr(effect, "resimulates", False) else None
+    if n_search is not None and sim_batch.n_signals > n_search:
+        search_batch = sim_batch.subset(np.unique(np.linspace(0, sim_batch.n_signals - 1, n_search).round()
+                                                  .astype(int)))
 
-    def features_for(u):
+    def features_for(u, batch=None):
         eff = clone(effect).set_params(**to_params(space, u))
-        out = eff.apply(sim_batch, random_state=apply_seed)
+        out = eff.apply(sim_batch if batch is None else batch, random_state=apply_seed)
         X = _as_features(feature_fn(out), "feature_fn(batch)")
         if X.shape[1] != n_cols:
             raise ParameterError(
@@ -370,7 +377,7 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
         if len(cache) >= budget:
             raise _BudgetExhausted
         try:
-            X = features_for(u)[1]
+            X = features_for(u, search_batch)[1]
             s = _score(X, Xr, measure, score_seed)
         except ParameterError as err:
             if "feature_fn" in str(err):
@@ -389,13 +396,18 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
     else:
         d = len(space)
         n_init = min(budget, max(d + 1, int(budget * _INIT_FRACTION)))
-        if resume is None:
+        grid = _integer_grid(space)
+        if grid is not None and len(grid) <= budget:  # a few integer values (a model index): try them all
+            for u in grid:
+                evaluate(u)
+        elif resume is None:
             starts = [start]
             if n_init > 1:
                 starts += list(qmc.LatinHypercube(d, seed=rng).random(n_init - 1))
             for u in starts:
                 evaluate(u)
-        _emulator_search(evaluate, cache, space, Xr, rng)
+        if grid is None or len(grid) > budget:
+            _emulator_search(evaluate, cache, space, Xr, rng)
         best_u = min(cache.values(), key=lambda t: t[0])[1]
     best, Xs1, batch_after = features_for(best_u)
     score_after = _score(Xs1, Xr, measure, score_seed)
@@ -403,6 +415,17 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
                       tuple(c.label for c in space), apply_seed)
     state = {"apply_seed": apply_seed, "score_seed": score_seed, "cache": cache}
     return cal, best, Xs1, score_seed, batch_after, state
+
+
+def _integer_grid(space, limit=64):
+    """Box positions of every combination of an all-integer space (None otherwise, or above ``limit``)."""
+    if not space or not all(c.integer for c in space):
+        return None
+    values = [np.arange(int(c.low), int(c.high) + 1) for c in space]
+    if np.prod([len(v) for v in values]) > limit:
+        return None
+    mesh = np.meshgrid(*[[c.position(v) for v in vals] for c, vals in zip(space, values)], indexing="ij")
+    return [np.array(u) for u in zip(*(m.ravel() for m in mesh))]
 
 
 _UNIDENTIFIED_SHARE = 0.05  # a coordinate whose moves change the gap by less than this share of the removed gap
@@ -501,6 +524,7 @@ def _emulator_search(evaluate, cache, space, Xr, rng):
             Y_mean = Y.mean(axis=0)
             _, sv, Vt = np.linalg.svd(Y - Y_mean, full_matrices=False)
             k = int(min(_N_COMPONENTS, np.searchsorted(np.cumsum(sv**2) / max(np.sum(sv**2), _MIN_STD), 0.999) + 1))
+            k = min(k, Vt.shape[0])  # no more components than evaluations
             Vt = Vt[:k]
             # the kernel's hyperparameters are refitted every few evaluations only (the fit dominates the cost)
             refit = kernel is None or n_fits % _REFIT_EVERY == 0

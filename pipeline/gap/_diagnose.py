@@ -53,7 +53,7 @@ from ._calibrate import (
     rank_effects,
     shrinkage_interval,
 )
-from ._effects import EFFECTS
+from ._effects import EFFECTS, IN_MODEL_EFFECTS
 from ._features import gap_bands, gap_features, max_revs, mesh_order, order_spectra, relative_power
 from ._localise import localise_bands, localise_gap, residual_parts
 from ._measures import band_log_power_gap, classifier_gap, mmd_test
@@ -84,8 +84,9 @@ class GapDiagnosis:
         ``'partly explained'`` (effects named, a significant gap remains) or
         ``'explained'`` (the residual is not significant).
     effects : list of dict
-        ``{'name', 'params', 'seed', 'unidentified'}`` of every chosen effect,
-        in the order applied: ``EFFECTS[name](**params).apply(batch,
+        ``{'name', 'params', 'seed', 'unidentified', 'resimulate'}`` of every
+        chosen effect (``resimulate``: an in-model effect's change in words,
+        for "re-simulate with ...", else None), in the order applied: ``EFFECTS[name](**params).apply(batch,
         random_state=seed)`` one after the other reproduces the explained
         simulation; ``unidentified`` lists the fitted coordinates the data
         cannot pin down (:func:`~gearpipe.gap._calibrate.unidentified_params`).
@@ -181,6 +182,9 @@ class GapDiagnosis:
             tail += (f"; a fault classifier trained on the simulation scores {c['baseline']:.2f} balanced accuracy on "
                      f"the recording, {c['residual']:.2f} [{c['residual_low']:.2f}, {c['residual_high']:.2f}] trained "
                      f"with the effects (within the recording: {c['reference']:.2f}){shrink}")
+        resim = [e["resimulate"] for e in self.effects if e.get("resimulate")]
+        if resim:  # an in-model effect: the simulator, not a post-processing step, should change
+            tail += "; re-simulate with " + " and ".join(resim)
         if self.status == "partly explained":
             return (f"partly explained by {self.verdict}: {share:.0%} of the gap, {1 - share:.0%} remains "
                     f"(residual MMD p = {p_r:.3g}){tail}")
@@ -321,6 +325,15 @@ def _combine(ranking, by_name, sim_batch, Xs0, Xr, names, feature_fn, measure, b
                          "accepted": False, "reason": f"residual not significant (MMD p > {alpha:g})"})
             break
         start = clone(by_name[row["effect"]]).set_params(**row["params"])
+        if chosen and getattr(start, "resimulates", False) and any(
+                not getattr(e, "resimulates", False) for e, _ in chosen):
+            rows.append({"step": step, "effect": row["effect"], "params": dict(row["params"]),
+                         "score_before": np.nan, "score_after": np.nan, "step_shrinkage": np.nan,
+                         "step_low": np.nan, "step_high": np.nan,
+                         "total_shrinkage": _shrinkage(baseline, _score(X_cur, Xr, measure, 0)), "accepted": False,
+                         "reason": "a re-simulation cannot follow a post-processing effect (it would drop it); "
+                                   "re-simulate with it and diagnose again"})
+            continue
         if not chosen:  # the top effect as ranked: calibrated on the plain simulation already
             eff, apply_seed = start, int(row["apply_seed"])
             batch_new = eff.apply(current, random_state=apply_seed)
@@ -386,6 +399,19 @@ def _significant_gap(pvalue_mmd, auc_low, alpha):
     return bool(pvalue_mmd <= alpha or (np.isfinite(auc_low) and auc_low > 0.5))
 
 
+_SIDEBAND_ORDERS, _BAND_WIDTH = (1, 2, 3), 0.5  # the mesh and sideband bands of the features, orders
+
+
+def _usable_harmonics(z1, spr, sideband_orders, width):
+    """How many mesh harmonics, with their sideband bands, lie below the anti-alias limit 0.4 spr."""
+    from ..features import usable_harmonics
+
+    try:
+        return len(usable_harmonics(z1, spr, sidebands=(max(sideband_orders) + width,)))
+    except ParameterError:
+        return 1  # gap_bands then says what is too low
+
+
 NO_GAP = "no significant gap"
 _RANKING_COLUMNS = ["effect", "params", "score_before", "score_after", "shrinkage", "shrinkage_low", "shrinkage_high",
                     "auc_agrees", "significant", "n_evals", "apply_seed", "mmd_before", "mmd_after", "shrinkage_mmd",
@@ -398,8 +424,7 @@ _STEP_COLUMNS = ["step", "effect", "params", "score_before", "score_after", "ste
 def _order_band_table(batches, z1, spr, n_revs, band_kw, hz_per_order, n_boot, alpha, rng):
     """The band gaps of the averaged relative order spectra, every mesh harmonic to the usable order, with a floor."""
     top = 0.4 * spr
-    sbs = band_kw["sideband_orders"]
-    usable = int((top - max(sbs) - band_kw["width"]) // z1)  # the harmonics whose sidebands lie below the top
+    usable = _usable_harmonics(z1, spr, band_kw["sideband_orders"], band_kw["width"])
     kw = dict(band_kw, n_harmonics=max(band_kw["n_harmonics"], usable))
     bands = gap_bands(z1, top=top, **kw)
     per_signal, spectra = {}, {}
@@ -451,7 +476,9 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
         given (the features are in orders).
     effects : sequence of (Effect, Effect subclass or str), optional
         The candidates; by default one of every effect in
-        :data:`~gearpipe.gap.EFFECTS` at its default parameters.
+        :data:`~gearpipe.gap.EFFECTS` at its default parameters, and of every
+        in-model effect (:data:`~gearpipe.gap.IN_MODEL_EFFECTS`, applied by
+        re-simulating) when the simulation records its configuration.
     feature_fn : callable, optional
         ``batch -> feature table``; by default :func:`gap_features` with the
         simulation's mesh order.
@@ -551,7 +578,6 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
         )
     rng = np.random.default_rng(random_state)
 
-    band_kw = dict(n_harmonics=3, sideband_orders=(1, 2, 3), width=0.5, n_floor_bands=8)
     z1 = mesh_order(sim_batch)
     if {"z1"} <= set(real_batch.meta.columns) or {"mesh_hz", "speed_hz"} <= set(real_batch.meta.columns):
         z1_real = mesh_order(real_batch)
@@ -565,6 +591,10 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
     spr_sim, spr_real = input_samples_per_rev(sim_batch), input_samples_per_rev(real_batch)
     n_revs = min(max_revs(sim_batch.n_samples, spr_sim), max_revs(real_batch.n_samples, spr_real))
     spr = max(16, int(_ANGLE_SHARE * min(spr_sim.min(), spr_real.min())))
+    # every mesh harmonic up to the usable order (a 1-DOF model puts most energy at harmonics 7-11)
+    band_kw = dict(n_harmonics=_usable_harmonics(z1, spr, _SIDEBAND_ORDERS, _BAND_WIDTH),
+                   sideband_orders=_SIDEBAND_ORDERS,
+                   width=_BAND_WIDTH, n_floor_bands=8)
     feature_settings = None
     if feature_fn is None:
         feature_settings = dict(z1=z1, samples_per_rev=spr, n_revs=n_revs, **band_kw)
@@ -577,7 +607,12 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
         raise ParameterError("'feature_fn' returned different columns for the simulation and the recording.")
     Xs0, Xr = _as_features(F_sim, "sim features"), _as_features(F_real, "real features")
 
-    candidates = [cls() for cls in EFFECTS.values()] if effects is None else list(effects)
+    if effects is None:  # the library, and the in-model effects when the simulation can be re-simulated
+        resim = isinstance(sim_batch.info.get("generator"), dict) and not sim_batch.info.get("effects")
+        candidates = [cls() for cls in EFFECTS.values()] + ([cls() for cls in IN_MODEL_EFFECTS.values()]
+                                                           if resim else [])
+    else:
+        candidates = list(effects)
     candidates = [_resolve_effect(e, "effects") for e in candidates]
     by_name = {type(e).__name__: e for e in candidates}
 
@@ -660,7 +695,9 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
     return GapDiagnosis(
         verdict=verdict, status=status,
         effects=[{"name": type(e).__name__, "params": dict(e.get_params()), "seed": seed,
-                  "unidentified": unidentified.get(type(e).__name__, [])} for e, seed in chosen],
+                  "unidentified": unidentified.get(type(e).__name__, []),
+                  "resimulate": (e.describe(sim_batch.info.get("generator")) if getattr(e, "resimulates", False)
+                                 else None)} for e, seed in chosen],
         measures=measures, ranking=ranking, combination=combination, localisation=localisation,
         residual_localisation=residual_loc, bands=bands, frequency_bands=freq_bands, remaining=remaining,
         spectra=spectra, sim_features=F_sim, real_features=F_real, explained_features=F_exp,

@@ -85,6 +85,7 @@ from .._validation import ParameterError, validate_type
 __all__ = [
     "Effect",
     "EFFECTS",
+    "IN_MODEL_EFFECTS",
     "register_effect",
     "TransmissionPath",
     "AdditiveNoise",
@@ -98,10 +99,16 @@ __all__ = [
 ]
 
 EFFECTS: dict = {}
+#: The in-model effects (``resimulates = True``): applied by re-simulating, see :mod:`gearpipe.gap._inmodel`.
+IN_MODEL_EFFECTS: dict = {}
 
 
 def register_effect(cls):
-    """Class decorator: add an :class:`Effect` subclass to :data:`EFFECTS` by class name."""
+    """Class decorator: add an :class:`Effect` subclass to :data:`EFFECTS` by class name.
+
+    An effect that re-simulates (class attribute ``resimulates = True``) goes
+    to :data:`IN_MODEL_EFFECTS` instead.
+    """
     if not (isinstance(cls, type) and issubclass(cls, Effect)):
         raise TypeError(f"register_effect expects a subclass of Effect, got {cls!r}.")
     if not isinstance(getattr(cls, "bounds", None), dict):
@@ -113,7 +120,7 @@ def register_effect(cls):
             f"{cls.__name__}.frequency_params must be a tuple of parameter names in bounds "
             f"{sorted(cls.bounds)}, got {freq!r}."
         )
-    EFFECTS[cls.__name__] = cls
+    (IN_MODEL_EFFECTS if getattr(cls, "resimulates", False) else EFFECTS)[cls.__name__] = cls
     return cls
 
 
@@ -236,26 +243,18 @@ def _check_below_nyquist(effect, name, values, fs):
 
 
 def _tooth_count(batch, name):
-    """Number of teeth z1 of the input gear per signal, int array of shape (n_signals,).
+    """Teeth z1 of the input gear for every signal, int array of shape (n_signals,).
 
-    From ``meta['z1']`` when present, else ``mesh_hz / speed_hz`` rounded.
+    :func:`gearpipe.features._table._teeth`: ``meta['z1']``, the generator's
+    pair, or ``mesh_hz / speed_hz`` rounded; one value for the whole batch.
     """
-    meta = batch.meta
-    if "z1" in meta.columns:
-        z = meta["z1"].to_numpy(float)
-        source = "meta['z1']"
-    else:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            z = meta["mesh_hz"].to_numpy(float) / meta["speed_hz"].to_numpy(float)
-        source = "meta['mesh_hz'] / meta['speed_hz']"
-    if not np.all(np.isfinite(z)) or np.any(np.rint(z) < 2):
-        bad = z[~np.isfinite(z) | (np.nan_to_num(np.rint(z), nan=0.0) < 2)][0]
-        raise ParameterError(
-            f"{name} needs the number of teeth z1 of the input gear: give meta['z1'] (an integer >= 2), "
-            f"or finite, positive meta['mesh_hz'] and meta['speed_hz'] (z1 = mesh_hz / speed_hz); "
-            f"{source} gives {bad:g}."
-        )
-    return np.rint(z).astype(np.int64)
+    from ..features._table import _teeth
+
+    try:
+        z1 = _teeth(batch, None)
+    except (ParameterError, KeyError, ValueError, TypeError) as err:
+        raise ParameterError(f"{name} needs the number of teeth z1 of the input gear: {err}") from None
+    return np.full(batch.n_signals, z1, dtype=np.int64)
 
 
 def _excess_frequency(sim_batch, real_batch, low, high):
@@ -372,6 +371,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
     integer_params: tuple = ()
     benchmark_ranges: dict = {}
     frequency_params: tuple = ()
+    resimulates: bool = False  # an in-model effect: applied by re-simulating the batch
 
     @classmethod
     def random_instance(cls, strength, random_state=None):

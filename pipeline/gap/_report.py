@@ -252,6 +252,10 @@ def _verdict_text(d):
                           for e in d.effects)
         lines.append(f"**Verdict: {d.headline}.**")
         lines.append(f"- Named: {named}, with the calibrated parameters given.")
+        resim = [e["resimulate"] for e in d.effects if e.get("resimulate")]
+        if resim:
+            lines.append(f"- **Re-simulate with {' and '.join(resim)}**: an in-model effect, computed by the "
+                         "simulator (a post-processing step cannot reproduce it).")
         for name in m.index:
             r = m.loc[name]
             what = "MMD²" if name == "mmd" else "domain AUC (share of its excess over 0.5)"

@@ -1,0 +1,394 @@
+"""In-model candidate effects: differences inside the mesh, applied by re-simulating.
+
+The post-processing effects of :mod:`gearpipe.gap._effects` act on a finished
+signal; a tip relief, backlash, another mesh damping, another model of the
+drive train or another fault geometry change the excitation and the dynamic
+response, and only the simulator computes them.  An in-model effect is an
+:class:`~gearpipe.gap.Effect` whose ``apply`` **re-simulates** the batch: it
+takes the simulator configuration the batch records (``info['generator']``,
+written by :func:`gearpipe.simulate.generate_batch` and
+:func:`gearpipe.simulate.simulate_gfd_twin`), changes the option the effect
+names, simulates the batch's own cases again on the batched simulator (the
+compiled RK4 kernel; every case keeps its seed, speed, load and scatter, so
+the signal ids map one to one) and returns the new signals.  The calibrator
+(:func:`~gearpipe.gap.calibrate_effect`) fits them with the same emulator as
+the post-processing effects; because one evaluation is a simulation, it
+searches on at most ``search_rows`` of the simulated signals (spread over the
+grid) and computes the final gap on all of them.
+
+Every in-model effect is a no-op at the simulation's own value (its
+parameters then give the batch's configuration back, and the batch is
+returned unchanged, not simulated again).  A re-simulation must come first:
+a batch that already carries post-processing effects is refused, since they
+would be lost.  The batch returned records the changed configuration, so a
+second in-model effect re-simulates with both changes.
+
+:meth:`InModelEffect.describe` gives the change in words for the verdict
+("re-simulate with a linear tip relief of 10.2 um over 3.1 mm on both gears").
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+
+from .._validation import ParameterError
+from ._effects import Effect, register_effect
+
+__all__ = ["InModelEffect", "MeshTipRelief", "MeshBacklash", "MeshDamping", "DynamicModel", "FaultGeometry",
+           "resimulate", "generator_config"]
+
+# the models an in-model candidate may switch to, by index (the integer parameter of DynamicModel)
+_MODELS = ("1dof", "2dof-torsion", "4dof", "6dof", "8dof")
+
+
+def generator_config(batch, name="the re-simulation"):
+    """The simulator configuration a batch records, or a clear error when it records none."""
+    gen = (batch.info or {}).get("generator")
+    if not isinstance(gen, dict) or "pair" not in gen:
+        raise ParameterError(
+            f"{name} needs the simulator configuration of the batch (info['generator'], written by "
+            "gearpipe.simulate.generate_batch and simulate_gfd_twin), which this batch does not hold: it is a "
+            "recording or was built by hand. In-model effects apply to simulated batches only."
+        )
+    effects = [e.get("name") for e in batch.info.get("effects", []) if not e.get("resimulated")]
+    if effects:
+        raise ParameterError(
+            f"{name} would re-simulate a batch that already carries the post-processing effects {effects}, "
+            "and lose them: apply in-model effects first."
+        )
+    return copy.deepcopy(gen)
+
+
+def resimulate(batch, changes):
+    """The signals of ``batch`` simulated again with its configuration changed by ``changes``.
+
+    Parameters
+    ----------
+    batch : SignalBatch
+        A simulated batch (``info['generator']``), possibly a subset of its
+        grid; its ``meta['signal_id']`` picks the cases.
+    changes : dict
+        Configuration keys and their new values (``relief``, ``backlash``,
+        ``damping_ratio``, ``model``, ``severities``, ``fault_options``, ...).
+
+    Returns
+    -------
+    signals : ndarray of shape (n_signals, n_samples)
+        float64, in the batch's row order.
+    config : dict
+        The changed configuration (for the new batch's ``info['generator']``).
+    channel : str
+        The sensor channel of the changed model.
+
+    Raises
+    ------
+    ParameterError
+        If the batch records no configuration, carries post-processing
+        effects, the changed configuration is invalid, or a signal id is not
+        in the configuration's grid.
+    """
+    from ..simulate._dynamics import DriveTrain
+    from ..simulate._generator import _cases, sensor_channel, simulate_cases, validate_config
+    from ..simulate._geometry import GearPair
+
+    config = generator_config(batch)
+    config.update(copy.deepcopy(changes))
+    ids = batch.meta["signal_id"].astype(str).tolist()
+    if batch.info.get("twin_of") == "gfd":
+        return _resimulate_twin(batch, config, ids)
+    config = validate_config(config)
+    pair = GearPair.from_dict(config["pair"])
+    drive = DriveTrain(**config["drive"])
+    by_id = {row["signal_id"]: case for case, row in _cases(config, pair)}
+    missing = [i for i in ids if i not in by_id]
+    if missing:
+        raise ParameterError(f"The batch's signal ids {missing[:5]} are not in the grid of its configuration; "
+                             "a re-simulation needs the batch as the generator wrote it (or a subset).")
+    acc, _, _, _ = simulate_cases(pair, drive, [by_id[i] for i in ids], config)
+    return acc.astype(np.float64), config, sensor_channel(config)
+
+
+def _resimulate_twin(batch, config, ids):
+    """The GFD twin's rows again, through simulate_gfd_twin with the changed configuration."""
+    from ..simulate._generator import sensor_channel
+    from ..simulate._twin import _RESERVED, simulate_gfd_twin
+
+    info = batch.info
+    loads = sorted({int(p["load"]) for p in info.get("per_load", [])} & set(batch.meta["load"].astype(int)))
+    reps = int(batch.meta["repetition"].max()) + 1
+    out = simulate_gfd_twin(loads=loads, repetitions=reps, n_samples=batch.n_samples, seed=int(info["seed"]),
+                            slip=bool(info.get("slip", True)), progress=False,
+                            config={k: v for k, v in config.items() if k not in _RESERVED})
+    pos = {sid: i for i, sid in enumerate(out.meta["signal_id"].astype(str))}
+    missing = [i for i in ids if i not in pos]
+    if missing:
+        raise ParameterError(f"The twin's signal ids {missing[:5]} were not simulated again; re-simulate the "
+                             "twin as simulate_gfd_twin wrote it.")
+    gen = dict(out.info["generator"])
+    return np.asarray(out.signals, dtype=np.float64)[[pos[i] for i in ids]], gen, sensor_channel(gen)
+
+
+class InModelEffect(Effect):
+    """Base of the effects applied by re-simulating (see the module docstring).
+
+    Subclasses define ``bounds`` like every effect and ``_changes(config)``:
+    the configuration keys to set, given the batch's configuration.
+
+    Attributes
+    ----------
+    search_rows : int
+        Most simulated signals the calibrator re-simulates per evaluation.
+    """
+
+    resimulates = True
+    search_rows = 16
+
+    def _changes(self, config):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def changed(self, config):
+        """Whether the effect changes ``config`` (False: the batch is returned as it is)."""
+        changes = self._changes(copy.deepcopy(config))
+        return any(config.get(k) != v for k, v in changes.items())
+
+    def describe(self, config=None):
+        """The change in words, for 're-simulate with ...' (``config``: the simulation's, for lengths in mm)."""
+        return ", ".join(f"{k}={v:.3g}" for k, v in self.get_params().items() if isinstance(v, float))
+
+    def apply(self, batch, *, random_state=None):
+        """Return the batch re-simulated with the effect; ``batch`` is not modified.
+
+        Parameters
+        ----------
+        batch : SignalBatch
+            A simulated batch with ``info['generator']``.
+        random_state : None, int or numpy.random.Generator, default=None
+            Unused: the simulation's own seeds set its scatter.
+
+        Returns
+        -------
+        SignalBatch
+            The same rows re-simulated (same dtype), ``info['generator']``
+            the changed configuration, ``info['effects']`` extended by this
+            effect (marked ``resimulated``).
+
+        Raises
+        ------
+        ParameterError
+            If a parameter is out of its bounds, the batch records no
+            simulator configuration or already carries post-processing effects.
+        """
+        from .._validation import validate_type
+        from ..io import SignalBatch
+        from ._effects import _plain
+
+        validate_type("batch", batch, SignalBatch)
+        self._check_params()
+        config = generator_config(batch, type(self).__name__)
+        info = dict(batch.info)
+        info["effects"] = list(batch.info.get("effects", [])) + [
+            {"name": type(self).__name__, "params": {k: _plain(v) for k, v in self.get_params().items()},
+             "resimulated": True}]
+        channels = list(batch.channels)
+        if self.changed(config):
+            signals, info["generator"], channel = resimulate(batch, self._changes(copy.deepcopy(config)))
+            signals = signals.reshape(batch.signals.shape)
+            channels = [channel] + channels[1:]
+        else:  # the simulation's own configuration: nothing to simulate
+            signals = np.array(batch.signals, copy=True)
+        return dataclasses.replace(
+            batch, signals=np.asarray(signals, dtype=batch.signals.dtype), meta=batch.meta.copy(),
+            speed=None if batch.speed is None else np.array(batch.speed, copy=True),
+            tach=None if batch.tach is None else [np.array(t, copy=True) for t in batch.tach],
+            channels=channels, units=dict(batch.units), info=info)
+
+    def _apply(self, x, batch, rng):  # apply() is overridden; kept for the Effect protocol
+        return resimulate(batch, self._changes(generator_config(batch, type(self).__name__)))[0].reshape(x.shape)
+
+
+def _active_half(config):
+    from ..simulate._geometry import GearPair
+
+    pair = GearPair.from_dict(config["pair"])
+    return 0.5 * (pair.end_of_contact - pair.start_of_contact)
+
+
+@register_effect
+class MeshTipRelief(InModelEffect):
+    """The simulator's tip relief (seed 000 section 4), in the transmission error e(t).
+
+    Parameters
+    ----------
+    amount_um : float, default=0.0
+        Material removed at the tip, S, in um along the line of action; 0 is
+        no relief (a no-op on a simulation without one).
+    length_fraction : float, default=0.4
+        Relief length r as a share of half the active line of action (the
+        simulator's upper limit).
+    kind : {'linear', 'parabolic'}, default='linear'
+    on : {'both', 'pinion', 'gear'}, default='both'
+    """
+
+    bounds = {"amount_um": (0.0, 40.0), "length_fraction": (0.05, 1.0)}
+    benchmark_ranges = {"amount_um": ((3.0, 6.0), (6.0, 12.0), (12.0, 25.0)),
+                        "length_fraction": ((0.2, 0.7),) * 3}
+
+    def __init__(self, amount_um=0.0, length_fraction=0.4, kind="linear", on="both"):
+        self.amount_um = amount_um
+        self.length_fraction = length_fraction
+        self.kind = kind
+        self.on = on
+
+    def _changes(self, config):
+        if config.get("corrections"):
+            raise ParameterError("MeshTipRelief: the simulation varies the relief by class ('corrections'); "
+                                 "it cannot be set for the whole batch.")
+        if self.amount_um <= 0:
+            return {"relief": None}
+        length = self.length_fraction * _active_half(config) * (1 - 1e-9)
+        return {"relief": {"amount": self.amount_um * 1e-6, "length": float(length), "kind": self.kind,
+                           "on": self.on}}
+
+    def describe(self, config=None):
+        length = "" if config is None else f" over {self.length_fraction * _active_half(config) * 1e3:.2f} mm"
+        return (f"a {self.kind} tip relief of {self.amount_um:.3g} um{length} "
+                f"({self.length_fraction:.2f} of half the active profile) on {self.on} gear(s)")
+
+
+@register_effect
+class MeshBacklash(InModelEffect):
+    """Backlash: tooth separation and back-flank contact in the mesh (the simulator's ``backlash``).
+
+    Parameters
+    ----------
+    backlash_um : float, default=0.0
+        Total backlash in um; 0 keeps every pair in contact (no backlash).
+    """
+
+    bounds = {"backlash_um": (0.0, 500.0)}
+    log_params = ("backlash_um",)
+    benchmark_ranges = {"backlash_um": ((5.0, 20.0), (20.0, 80.0), (80.0, 300.0))}
+
+    def __init__(self, backlash_um=0.0):
+        self.backlash_um = backlash_um
+
+    def _changes(self, config):
+        return {"backlash": None if self.backlash_um <= 0 else self.backlash_um * 1e-6}
+
+    def describe(self, config=None):
+        return f"a backlash of {self.backlash_um:.3g} um"
+
+
+@register_effect
+class MeshDamping(InModelEffect):
+    """Another mesh damping ratio (seed 001 section 2.1.3: 0.02-0.1 typical).
+
+    Parameters
+    ----------
+    damping_ratio : float, default=0.07
+        The mesh damping ratio of every case (its scatter kept); the
+        simulation's own value is a no-op (:meth:`guess` starts there).
+    """
+
+    bounds = {"damping_ratio": (0.005, 0.5)}
+    benchmark_ranges = {"damping_ratio": ((0.035, 0.05), (0.02, 0.03), (0.008, 0.015))}
+
+    def __init__(self, damping_ratio=0.07):
+        self.damping_ratio = damping_ratio
+
+    def guess(self, sim_batch, real_batch):
+        """The simulation's own damping ratio: the search starts at no change."""
+        gen = (sim_batch.info or {}).get("generator") or {}
+        value = gen.get("damping_ratio")
+        lo, hi = self.bounds["damping_ratio"]
+        return {"damping_ratio": float(value)} if isinstance(value, (int, float)) and lo <= value <= hi else {}
+
+    def _changes(self, config):
+        return {"damping_ratio": float(self.damping_ratio)}
+
+    def describe(self, config=None):
+        return f"a mesh damping ratio of {self.damping_ratio:.3g}"
+
+
+@register_effect
+class DynamicModel(InModelEffect):
+    """Another model of the family (seed 001 Tables 1-2): 1-DOF, 2-DOF torsion, 4-, 6- or 8-DOF.
+
+    Parameters
+    ----------
+    model_index : int, default=0
+        Index in ('1dof', '2dof-torsion', '4dof', '6dof', '8dof'); the
+        simulation's own model is a no-op (:meth:`guess` starts there).
+        The 6- and 8-DOF models return the bearing acceleration at the
+        configured sensor, the others the line-of-action acceleration.
+    """
+
+    bounds = {"model_index": (0, len(_MODELS) - 1)}
+    integer_params = ("model_index",)
+
+    def __init__(self, model_index=0):
+        self.model_index = model_index
+
+    @property
+    def model(self):
+        """The model's name."""
+        return _MODELS[int(self.model_index)]
+
+    def guess(self, sim_batch, real_batch):
+        """The simulation's own model: the search starts at no change."""
+        model = ((sim_batch.info or {}).get("generator") or {}).get("model")
+        return {"model_index": _MODELS.index(model)} if model in _MODELS else {}
+
+    def _changes(self, config):
+        return {"model": self.model}
+
+    def describe(self, config=None):
+        return f"the {self.model} model"
+
+
+@register_effect
+class FaultGeometry(InModelEffect):
+    """Another size and extent of the simulated faults (the simulator's fault options).
+
+    Parameters
+    ----------
+    size_scale : float, default=1.0
+        Factor on every fault severity fraction (each kept at most 1, the
+        largest fault the model supports): a crack deeper, a chip longer.
+    extent : float, default=1.0
+        Share of the face width the fault covers: a crack's ``extent``, a
+        chip's ``width_fraction`` (a spall's width is its severity: unused).
+    """
+
+    bounds = {"size_scale": (0.2, 2.0), "extent": (0.05, 1.0)}
+
+    def __init__(self, size_scale=1.0, extent=1.0):
+        self.size_scale = size_scale
+        self.extent = extent
+
+    def guess(self, sim_batch, real_batch):
+        """The simulation's own extent (size scale 1): the search starts at no change."""
+        gen = (sim_batch.info or {}).get("generator") or {}
+        opts = gen.get("fault_options") or {}
+        for ft, key in (("crack", "extent"), ("chip", "width_fraction")):
+            if ft in gen.get("fault_types", ()) and key in opts.get(ft, {}):
+                return {"extent": float(opts[ft][key])}
+        return {}
+
+    def _changes(self, config):
+        sev = [min(1.0, float(s) * self.size_scale) for s in config["severities"]]
+        opts = copy.deepcopy(config.get("fault_options") or {})
+        for ft, key in (("crack", "extent"), ("chip", "width_fraction")):
+            if ft in config["fault_types"]:
+                if self.extent == 1.0 and key not in opts.get(ft, {}):
+                    continue  # the default: no change
+                opts.setdefault(ft, {})[key] = float(self.extent)
+        changes = {"fault_options": opts}
+        if self.size_scale != 1.0:
+            changes["severities"] = sev
+        return changes
+
+    def describe(self, config=None):
+        return f"fault sizes x {self.size_scale:.3g}, over {self.extent:.2f} of the face width"

@@ -1,0 +1,126 @@
+"""In-model candidates: effects applied by re-simulating the batch."""
+import functools
+
+import numpy as np
+import pytest
+
+from gearpipe._validation import ParameterError
+from gearpipe.gap import (
+    EFFECTS,
+    IN_MODEL_EFFECTS,
+    AdditiveNoise,
+    DynamicModel,
+    FaultGeometry,
+    MeshBacklash,
+    MeshDamping,
+    MeshTipRelief,
+    calibrate_effect,
+    diagnose_gap,
+    gap_features,
+)
+from gearpipe.simulate import default_config, generate_batch
+
+#: The grid of the session fixture ``small_batches`` (conftest.py): 12 signals a side, 2 classes, 1-DOF.
+SMALL_GRID = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 6, "severities": [0.0, 0.5],
+              "model": "1dof", "warmup": 0.005}
+
+#: A two-signal grid (healthy and cracked, one repetition): cheap to re-simulate.
+TINY = dict(SMALL_GRID, repetitions=1)
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    cfg = default_config()
+    cfg.update(TINY)
+    return cfg, generate_batch(cfg, progress=False)
+
+
+def test_registry_keeps_in_model_apart():
+    assert set(IN_MODEL_EFFECTS) == {"MeshTipRelief", "MeshBacklash", "MeshDamping", "DynamicModel", "FaultGeometry"}
+    assert not set(IN_MODEL_EFFECTS) & set(EFFECTS)
+    assert all(cls.resimulates for cls in IN_MODEL_EFFECTS.values())
+
+
+@pytest.mark.parametrize("name", sorted(IN_MODEL_EFFECTS))
+def test_no_op_at_the_simulations_own_value(name, tiny):
+    _, batch = tiny
+    effect = IN_MODEL_EFFECTS[name]()
+    effect.set_params(**effect.guess(batch, batch))
+    out = effect.apply(batch)
+    assert out is not batch and np.array_equal(out.signals, batch.signals)
+    assert out.info["effects"][-1]["name"] == name and out.info["effects"][-1]["resimulated"]
+
+
+def test_relief_equals_a_fresh_simulation_with_it(tiny):
+    cfg, batch = tiny
+    half = 0.5 * 14.481851650943584e-3  # half the active line of action of the default pair, m
+    out = MeshTipRelief(amount_um=10.0, length_fraction=3e-3 / half).apply(batch)
+    fresh = generate_batch(dict(cfg, relief={"amount": 10e-6, "length": 3e-3}), progress=False)
+    scale = np.abs(fresh.signals).max()
+    assert np.allclose(out.signals, fresh.signals, atol=1e-5 * scale)
+    assert not np.allclose(out.signals, batch.signals, atol=1e-2 * scale)  # the relief changes the response
+    assert out.info["generator"]["relief"]["amount"] == pytest.approx(10e-6)
+    # a second in-model effect re-simulates with both changes; a subset re-simulates its own rows
+    both = MeshDamping(damping_ratio=0.03).apply(out.subset([1]))
+    assert both.info["generator"]["relief"]["amount"] == pytest.approx(10e-6)
+    fresh2 = generate_batch(dict(cfg, relief={"amount": 10e-6, "length": 3e-3}, damping_ratio=0.03), progress=False)
+    assert np.allclose(both.signals[0], fresh2.signals[1], atol=1e-5 * scale)
+
+
+def test_model_switch_names_its_sensor(tiny):
+    _, batch = tiny
+    out = DynamicModel(model_index=3).apply(batch.subset([0]))
+    assert out.channels == ["acc_pinion_bearing"] and batch.channels == ["acc_line_of_action"]
+    assert out.info["generator"]["model"] == "6dof"
+    assert DynamicModel(model_index=3).describe() == "the 6dof model"
+
+
+def test_refusals(tiny):
+    _, batch = tiny
+    noisy = AdditiveNoise(snr_db=10.0).apply(batch, random_state=0)
+    with pytest.raises(ParameterError, match="apply in-model effects first"):
+        MeshBacklash(backlash_um=50.0).apply(noisy)
+    import dataclasses
+
+    recording = dataclasses.replace(batch, info={})
+    with pytest.raises(ParameterError, match="simulated batches only"):
+        MeshBacklash(backlash_um=50.0).apply(recording)
+    with pytest.raises(ParameterError, match="'amount_um' must lie in"):
+        MeshTipRelief(amount_um=-1.0).apply(batch)
+    with pytest.raises(ParameterError, match="severities"):  # a size scale that merges two severities
+        FaultGeometry(size_scale=2.0).apply(dict_grid_batch())
+
+
+def dict_grid_batch():
+    cfg = default_config()
+    cfg.update(dict(TINY, severities=[0.0, 0.6, 0.9], n_samples=512))
+    return generate_batch(cfg, progress=False).subset([0])
+
+
+@pytest.mark.slow
+def test_calibration_recovers_a_hidden_tip_relief(small_batches):
+    """The issue's target: tip relief in the 'recording', the in-model candidate's parameters within 20 %."""
+    sim, _ = small_batches
+    cfg = default_config()
+    cfg.update(SMALL_GRID)
+    real = generate_batch(dict(cfg, seed=1, relief={"amount": 10e-6, "length": 3e-3}), progress=False)
+    fn = functools.partial(gap_features, samples_per_rev=256)
+    effect = MeshTipRelief()
+    effect.search_rows = 6  # a cheap search on half of the signals; the final gap on all of them
+    cal = calibrate_effect(effect, sim, fn(real), feature_fn=fn, budget=10, random_state=0)
+    half = 0.5 * 14.481851650943584e-3
+    assert cal.params["amount_um"] == pytest.approx(10.0, rel=0.2)
+    assert cal.params["length_fraction"] * half == pytest.approx(3e-3, rel=0.2)
+    assert cal.score_after < 0.2 * cal.score_before
+
+
+@pytest.mark.slow
+def test_diagnosis_names_the_model_and_says_resimulate(small_batches):
+    """A 6-DOF 'recording' against a 1-DOF simulation: DynamicModel named, 're-simulate with the 6dof model'."""
+    sim, _ = small_batches
+    cfg = default_config()
+    cfg.update(SMALL_GRID)
+    real = generate_batch(dict(cfg, seed=1, model="6dof"), progress=False)
+    d = diagnose_gap(sim, real, effects=["TransmissionPath", "DynamicModel"], budget=8, n_boot=20, random_state=0)
+    assert d.effects[0]["name"] == "DynamicModel" and d.effects[0]["params"]["model_index"] == 3
+    assert "re-simulate with the 6dof model" in d.headline
