@@ -10,8 +10,9 @@ What it does:
 * reads GFD channel ``a1`` with the sampling rate unknown, in 4300-sample
   windows (about 10 input revolutions), and simulates the twin
   (:func:`gearpipe.simulate.simulate_gfd_twin`) at the same loads;
-* runs :func:`gearpipe.gap.diagnose_gap` with the whole effect library on the
-  **calibration loads** (0-40 %) and writes its report;
+* runs :func:`gearpipe.gap.diagnose_gap` with the whole effect library and the
+  in-model candidates (re-simulating the twin) on the **calibration loads**
+  (0-40 %) and writes its report;
 * trains a severity classifier (logistic regression on the level-free gap
   features, standardised on the training side) on the plain twin and on the
   twin with the diagnosis's effects (or, when it is unexplained, the effects an
@@ -72,7 +73,7 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
-    from gearpipe.gap import EFFECTS, diagnose_gap, gap_features
+    from gearpipe.gap import EFFECTS, IN_MODEL_EFFECTS, diagnose_gap, gap_features
     from gearpipe.gap._report import write_report
     from gearpipe.io import read_gfd
     from gearpipe.simulate import simulate_gfd_twin
@@ -105,8 +106,9 @@ def main(argv=None):
         print(free.measures.round(3).to_string())
         chosen = free.effects
     augmented = twin
+    library = {**EFFECTS, **IN_MODEL_EFFECTS}  # an in-model effect re-simulates the twin at every load
     for e in chosen:
-        augmented = EFFECTS[e["name"]](**e["params"]).apply(augmented, random_state=e["seed"])
+        augmented = library[e["name"]](**e["params"]).apply(augmented, random_state=e["seed"])
     feature_fn = functools.partial(gap_features, **d.settings["features"])
     test = _subset(real, TEST_LOADS)
     plain = _accuracy(twin, test, feature_fn)

@@ -7,6 +7,7 @@ listing it in ``_SUBCOMMANDS`` adds it to ``gearpipe gap``.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -98,8 +99,12 @@ def run_diagnose(args):
         tr.client()
     sim, real = load_dataset(args.sim), load_dataset(args.real)
     t0 = time.perf_counter()
+    def show(line):  # one line per calibrated candidate: a diagnosis takes minutes
+        print(f"[{time.perf_counter() - t0:5.0f} s] {line}", file=sys.stderr, flush=True)
+
     diagnosis = diagnose_gap(sim, real, effects=effects, measure=args.measure, budget=args.budget,
-                             n_boot=args.n_boot, label=args.label, condition=args.condition, random_state=args.seed)
+                             n_boot=args.n_boot, label=args.label, condition=args.condition, progress=show,
+                             random_state=args.seed)
     seconds = time.perf_counter() - t0
     out = write_report(diagnosis, args.out, overwrite=args.overwrite, title=args.title)
     print(diagnosis.summary())
@@ -142,6 +147,9 @@ def add_benchmark(gap_subparsers):
                    help="comma-separated control cases (null, square_law, notch: no effect may be named) and "
                         "in-model cases (tip_relief, model_6dof: the in-model candidate must be named), or 'none' "
                         "(default: all five)")
+    p.add_argument("--candidates", default="all", choices=("all", "library"),
+                   help="candidates of every diagnosis: the library and the in-model effects (all), or the "
+                        "post-processing library alone (library; much faster: nothing is re-simulated)")
     p.add_argument("--control-sizes", default="36,72,144", metavar="N,...",
                    help="signals a side of the controls (default: 36,72,144)")
     p.add_argument("--out", help="also write the table of cases to this CSV file (the controls to *-controls.csv)")
@@ -184,6 +192,9 @@ def run_benchmark(args):
         tr = tracker(args)
         tr.client()
     config = dict(BENCHMARK_CONFIG, repetitions=args.repetitions)
+    from ..gap import EFFECTS
+
+    candidates = list(EFFECTS) if args.candidates == "library" else None
     cases = ctrl = None
     if not args.no_hidden:
         sim, real_base = benchmark_batches(config)
@@ -195,7 +206,7 @@ def run_benchmark(args):
 
         cases = gap_benchmark(sim, real_base, effects=effects, strengths=strengths, seeds=seeds,
                               measure=args.measure, budget=args.budget, n_boot=args.n_boot, progress=show,
-                              n_jobs=args.jobs)
+                              n_jobs=args.jobs, candidates=candidates)
         print()
         print(format_benchmark(cases))
         if args.out:
@@ -207,7 +218,8 @@ def run_benchmark(args):
                   f"MMD p {row['pvalue_baseline']:.3f} ({row['seconds']:.0f} s)", flush=True)
 
         ctrl = control_benchmark(sizes=sizes, cases=controls, seeds=seeds[:1], measure=args.measure,
-                                 budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control)
+                                 budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control,
+                                 effects=candidates)
         print()
         print(format_controls(ctrl))
         if out_controls:
@@ -220,7 +232,7 @@ def run_benchmark(args):
     if tr is not None:
         params = {"effects": effects if effects is not None else "all", "strengths": strengths, "seeds": seeds,
                   "measure": args.measure, "budget": args.budget, "n_boot": args.n_boot, "config": config,
-                  "jobs": args.jobs, "controls": controls, "control_sizes": sizes}
+                  "jobs": args.jobs, "controls": controls, "control_sizes": sizes, "candidates": args.candidates}
         run_id = log_benchmark(cases, tr, params=params, controls=ctrl)
         print(f"MLflow run {run_id} (experiment {args.experiment!r}, store {tr.uri})")
     return 0

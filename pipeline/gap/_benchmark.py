@@ -90,7 +90,7 @@ def _footprint(real_base, real, settings, seed):
 
 
 def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), seeds=(0, 1), measure="mmd",
-                  budget=30, n_boot=30, random_state=0, progress=None, n_jobs=1):
+                  budget=30, n_boot=30, random_state=0, progress=None, n_jobs=1, candidates=None):
     """Run the diagnosis on every (hidden effect, strength, seed) and score it.
 
     Parameters
@@ -117,6 +117,10 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         Cases run in this many forked processes (one BLAS thread each); the
         table is the same as a serial run's (every case has its own seed),
         in the same order; ``progress`` sees the rows as they finish.
+    candidates : sequence, optional
+        The candidates of every diagnosis; by default :func:`diagnose_gap`'s
+        (the library and the in-model effects); ``list(EFFECTS)`` for the
+        post-processing library alone.
 
     Returns
     -------
@@ -157,7 +161,7 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
             raise ParameterError(f"'strengths' must hold 1, 2 or 3, got {s!r}.")
     seeds = [ensure_int("seeds", s, minimum=0) for s in seeds]
     n_jobs = ensure_int("n_jobs", n_jobs, minimum=1)
-    specs = [(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, int(random_state))
+    specs = [(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, int(random_state), candidates)
              for name in names for strength in strengths for seed in seeds]
     return pd.DataFrame(_run_cases(_run_case, specs, n_jobs, progress))
 
@@ -188,7 +192,7 @@ def _run_cases(run, specs, n_jobs, progress):
     return rows
 
 
-def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, random_state):
+def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, random_state, candidates=None):
     """One benchmark case: hide the effect, diagnose, score (a row of gap_benchmark's table)."""
     cls = EFFECTS[name]
     # the seed of a case depends on the effect's place in the library, not in 'effects'
@@ -198,7 +202,8 @@ def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boo
     real = hidden.apply(real_base, random_state=case_seed + 1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        d = diagnose_gap(sim_batch, real, measure=measure, budget=budget, n_boot=n_boot, random_state=case_seed)
+        d = diagnose_gap(sim_batch, real, effects=candidates, measure=measure, budget=budget, n_boot=n_boot,
+                         random_state=case_seed)
     ranking = d.ranking.set_index("effect")
     rest = d.ranking[d.ranking["effect"] != name]
     loo = str(rest.iloc[0]["effect"]) if len(rest) and bool(rest.iloc[0]["significant"]) else "unexplained"

@@ -328,26 +328,81 @@ def _measures_section(d):
               f"Intervals: {100 * (1 - alpha):.0f} % percentile bootstrap; p: MMD permutation test.")
 
 
+def _share(value, low=None, high=None):
+    """A share of the gap removed, clipped at 1 and flagged (the unbiased MMD² can fall below 0)."""
+    if value is None or not np.isfinite(value):
+        return "–"
+    text = f"{min(value, 1.0):.2f}" + (f" (flagged: {value:.2f} > 1, sampling noise)" if value > 1 else "")
+    if low is not None and high is not None and np.isfinite(low) and np.isfinite(high):
+        text += f" [{low:.2f}, {min(high, 1.0):.2f}]"
+    return text
+
+
+def _kind(name):
+    from ._effects import IN_MODEL_EFFECTS
+
+    return "re-simulated" if name in IN_MODEL_EFFECTS else "post-processing"
+
+
 def _ranking_section(d):
     measure = d.settings.get("measure", "mmd").upper()
     if not len(d.ranking):
         return "## Effect ranking\n\nNo candidate was calibrated: there is no significant gap to explain."
-    rows = []
+    mmd, auc, params = [], [], []
+    named = {e["name"]: e for e in d.effects}
     for i, r in enumerate(d.ranking.itertuples(index=False), start=1):
         r = r._asdict()
-        rows.append([i, r["effect"], _params(r["params"]) or "–",
-                     _interval(r["shrinkage"], r["shrinkage_low"], r["shrinkage_high"], ".2f"),
-                     _num(r.get("shrinkage_mmd"), ".2f"), _num(r.get("shrinkage_auc"), ".2f"),
-                     "**yes**" if r["significant"] else "no", _opened(r.get("new_gaps")), r.get("note") or ""])
+        mmd.append([i, r["effect"], _kind(r["effect"]), _share(r["shrinkage"], r["shrinkage_low"], r["shrinkage_high"]),
+                    "**yes**" if r["significant"] else "no", _opened(r.get("new_gaps")), r.get("note") or ""])
+        auc.append([r["effect"], _num(r.get("auc_before"), ".3f"), _num(r.get("auc_after"), ".3f"),
+                    _share(r.get("shrinkage_auc")), "yes" if r.get("auc_agrees") else "no"])
+        unidentified = set(named[r["effect"]]["unidentified"]) if r["effect"] in named else None
+        for k, v in dict(r["params"] or {}).items():
+            if k in _bounds(r["effect"]):
+                state = ("–" if unidentified is None else "**not identified**" if k in unidentified
+                         or any(u.startswith(k + "[") for u in unidentified) else "identified")
+                params.append([r["effect"], k, _params({k: v}).split(" = ", 1)[-1], state])
     threshold = d.settings.get("min_shrinkage", 0.5)
-    return ("## Effect ranking\n\n"
-            + _md_table(["rank", "effect", "calibrated parameters", f"shrinkage ({measure}) [interval]",
-                         "MMD shrinkage", "AUC shrinkage", "significant", "opens new gaps in", "note"], rows)
-            + f"\n\nEach candidate calibrated alone on the plain simulation ({measure}). Significant: the lower end "
-              f"of the interval exceeds {threshold:g}, the effect opens no new gap (no feature ends twice, and "
-              "one standard deviation, farther from the recording than the plain simulation), and the domain "
-              f"classifier agrees (the AUC's excess over 0.5 shrinks by at least "
-              f"{d.settings.get('min_auc_shrinkage', 0.5):g}, or its interval with the effect reaches 0.5).")
+    text = ("## Effect ranking\n\n"
+            f"Each candidate calibrated alone on the plain simulation ({measure}); one table per quantity. "
+            "Re-simulated candidates are computed by the simulator (tip relief, backlash, damping, model, fault "
+            "geometry); the others post-process the simulated signals.\n\n"
+            f"### Share of the {measure} gap removed\n\n"
+            + _md_table(["rank", "effect", "kind", f"shrinkage ({measure}) [interval]", "significant",
+                         "opens new gaps in", "note"], mmd)
+            + f"\n\nSignificant: the lower end of the interval exceeds {threshold:g}, the effect opens no new gap "
+              "(no feature ends twice, and one standard deviation, farther from the recording than the plain "
+              "simulation), and the domain classifier agrees. A share above 1 is shown as 1 and flagged.\n\n"
+              "### Domain classifier AUC\n\n"
+            + _md_table(["effect", "AUC, plain simulation", "AUC, with the effect", "share of the excess over 0.5 "
+                         "removed", "agrees"], auc)
+            + "\n\nAgrees: the AUC's excess over 0.5 shrinks by at least "
+              f"{d.settings.get('min_auc_shrinkage', 0.5):g}, or its interval with the effect reaches 0.5.")
+    if "classifier" in d.measures.index:
+        c = d.measures.loc["classifier"]
+        rows = [["plain simulation", _interval(c["baseline"], c["baseline_low"], c["baseline_high"], ".2f"),
+                 _num(c["reference"] - c["baseline"], ".2f")]]
+        if d.effects:
+            rows.append([f"simulation + {d.verdict}", _interval(c["residual"], c["residual_low"], c["residual_high"],
+                                                                ".2f"), _num(c["reference"] - c["residual"], ".2f")])
+        text += ("\n\n### Classifier gap\n\n"
+                 + _md_table(["fault classifier trained on", "balanced accuracy on the recording [interval]",
+                              "gap to the within-recording reference"], rows)
+                 + f"\n\nReference: {_num(c['reference'], '.2f')}, cross-validated within the recording; share of "
+                   f"the classifier gap removed: {_share(c['shrinkage'])}.")
+    if params:
+        text += ("\n\n### Calibrated parameters\n\n"
+                 + _md_table(["effect", "parameter", "value", "identified by the data"], params)
+                 + "\n\nIdentified: checked for the named effects only (moving a parameter across its box changes "
+                   "the gap by at least 5 % of what the effect removed); '–' not checked.")
+    return text
+
+
+def _bounds(name):
+    from ._effects import EFFECTS, IN_MODEL_EFFECTS
+
+    cls = EFFECTS.get(name) or IN_MODEL_EFFECTS.get(name)
+    return {} if cls is None else cls.bounds
 
 
 def _opened(features, n=4):

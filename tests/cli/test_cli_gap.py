@@ -35,8 +35,10 @@ def test_gap_diagnose_writes_the_report_and_logs_one_run(data, capsys):
     code = main(_args(data, out, "--effects", "AdditiveNoise", "--budget", "8", "--n-boot", "20",
                       "--tracking-uri", uri))
     assert code == 0
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
     assert printed.startswith("verdict: ") and "mmd: baseline" in printed
+    assert "calibrated AdditiveNoise (1 of 1)" in captured.err  # progress per calibrated candidate
     assert f"report {out / 'report.md'}" in printed and "MLflow run " in printed
     assert (out / "report.md").read_text().count("**Verdict: ") == 1
     assert (out / "diagnosis.json").is_file() and (out / "figures" / "order_spectra.png").is_file()

@@ -88,3 +88,17 @@ def test_null_control_answers_no_significant_gap():
         control_benchmark(sizes=(13,), cases=("null",))
     with pytest.raises(ParameterError, match="Unknown control"):
         control_benchmark(cases=("nothing",))
+
+
+def test_in_model_cases_are_not_counted_as_false_namings():
+    """An in-model case should name its candidate: the false-named rate counts the controls alone."""
+    import pandas as pd
+
+    from gearpipe.gap._benchmark import IN_MODEL_CASES, summarise_controls
+
+    rows = pd.DataFrame({"case": ["null", "notch", "tip_relief"], "n_side": [36, 36, 36],
+                         "named": [False, False, True], "no_gap": [True, False, False],
+                         "expected": ["", "", IN_MODEL_CASES["tip_relief"][1]]})
+    assert summarise_controls(rows).loc[36, "false_named_rate"] == 0.0
+    rows.loc[1, "named"] = True
+    assert summarise_controls(rows).loc[36, "false_named_rate"] == 0.5

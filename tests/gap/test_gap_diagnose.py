@@ -112,3 +112,14 @@ def test_two_seeds_of_one_design_have_no_significant_gap(small_batches):
     assert d.ranking.empty and d.combination.empty
     assert d.measures.loc["mmd", "pvalue_baseline"] > 0.05
     assert d.headline.startswith("no significant gap") and lines and "no effect calibrated" in lines[-1]
+
+
+def test_features_reach_every_usable_mesh_harmonic(diagnosis):
+    """The gap features cover the mesh harmonics up to the usable order, not only 1-3 (a 1-DOF model rings at 7-11)."""
+    from gearpipe.features import usable_harmonics
+
+    s = diagnosis.settings
+    expected = len(usable_harmonics(s["z1"], s["samples_per_rev"], sidebands=(3.5,)))
+    assert s["features"]["n_harmonics"] == expected >= 10
+    cols = set(diagnosis.sim_features.columns)
+    assert {f"mesh{expected}", f"mesh{expected}_sb3"} <= cols and f"mesh{expected + 1}" not in cols

@@ -115,12 +115,14 @@ def test_calibration_recovers_a_hidden_tip_relief(small_batches):
 
 
 @pytest.mark.slow
-def test_diagnosis_names_the_model_and_says_resimulate(small_batches):
+def test_diagnosis_names_the_model_and_says_resimulate():
     """A 6-DOF 'recording' against a 1-DOF simulation: DynamicModel named, 're-simulate with the 6dof model'."""
-    sim, _ = small_batches
     cfg = default_config()
-    cfg.update(SMALL_GRID)
+    cfg.update(dict(SMALL_GRID, repetitions=4))
+    sim = generate_batch(cfg, progress=False)
     real = generate_batch(dict(cfg, seed=1, model="6dof"), progress=False)
-    d = diagnose_gap(sim, real, effects=["TransmissionPath", "DynamicModel"], budget=8, n_boot=20, random_state=0)
+    with pytest.warns(UserWarning, match="channel 'acc_line_of_action' and the recording's 'acc_pinion_bearing'"):
+        d = diagnose_gap(sim, real, effects=["TransmissionPath", "DynamicModel"], budget=6, n_boot=20,
+                         random_state=0)
     assert d.effects[0]["name"] == "DynamicModel" and d.effects[0]["params"]["model_index"] == 3
     assert "re-simulate with the 6dof model" in d.headline

@@ -264,3 +264,18 @@ def test_log_report_creates_one_run_with_metrics_and_artifacts(diagnosis, tmp_pa
     assert {"report.md", "diagnosis.json", "figures", "tables"} <= names
     assert {a.path for a in client.list_artifacts(run_id, "figures")} == {f"figures/{f}" for f in FIGURES}
     assert "tables/ranking.csv" in {a.path for a in client.list_artifacts(run_id, "tables")}
+
+
+def test_ranking_has_one_table_per_quantity(report, diagnosis):
+    """MMD shrinkage, domain AUC, classifier gap and parameters each in their own table; identification marked."""
+    from gearpipe.gap._report import _share
+
+    ranking = (report / "report.md").read_text().split("## Effect ranking")[1].split("## Greedy combination")[0]
+    for table in ("### Share of the MMD gap removed", "### Domain classifier AUC", "### Classifier gap",
+                  "### Calibrated parameters"):
+        assert table in ranking
+    params = ranking.split("### Calibrated parameters")[1]
+    named = diagnosis.effects[0]["name"]
+    assert f"| {named} | snr_db |" in params and ("| identified |" in params or "**not identified**" in params)
+    assert _share(1.04, 0.9, 1.1) == "1.00 (flagged: 1.04 > 1, sampling noise) [0.90, 1.00]"
+    assert _share(0.5) == "0.50" and _share(np.nan) == "–"
