@@ -254,6 +254,9 @@ def _tooth_count(batch, name):
         z1 = _teeth(batch, None)
     except (ParameterError, KeyError, ValueError, TypeError) as err:
         raise ParameterError(f"{name} needs the number of teeth z1 of the input gear: {err}") from None
+    if z1 < 2:
+        raise ParameterError(f"{name} needs the number of teeth z1 of the input gear, an integer >= 2; the batch "
+                             f"gives {z1}.")
     return np.full(batch.n_signals, z1, dtype=np.int64)
 
 

@@ -186,7 +186,8 @@ def test_guess_returns_nothing_for_data_it_cannot_use(batches):
     assert effect.guess(sim, cut(real, 500)) == {}  # shorter than one revolution (~675 samples)
     assert effect.guess(cut(sim, 500), real) == {}
     no_z1 = real.meta.assign(mesh_hz=np.nan)
-    assert effect.guess(sim, dataclasses.replace(real, meta=no_z1)) == {}
+    # no tooth count anywhere: neither mesh_hz nor the generator's pair (which would give z1)
+    assert effect.guess(sim, dataclasses.replace(real, meta=no_z1, info={})) == {}
     other_gear = real.meta.assign(z1=23)
     assert effect.guess(sim, dataclasses.replace(real, meta=other_gear)) == {}
     no_angle = dataclasses.replace(real, fs=None, speed=None)  # neither fs nor samples_per_rev
