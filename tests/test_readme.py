@@ -60,7 +60,7 @@ SHRINK = {
     "gearpipe features": "--jobs 1",  # worker start-up would cost more than these few windows
     "gearpipe transfer": "--seeds 0,1",
     "gearpipe gap diagnose": "--effects AdditiveNoise,TransmissionPath --budget 4 --n-boot 10",
-    "gearpipe gap benchmark": "--effects AdditiveNoise --strengths 2 --seeds 0 --repetitions 3 --budget 4 --n-boot 10 --jobs 1 --controls none",
+    "gearpipe gap benchmark": "--effects AdditiveNoise --strengths 2 --seeds 0 --repetitions 3 --budget 4 --n-boot 10 --jobs 1 --controls none --candidates library",
     "benchmarks/simulate.py": "--n-signals 2 --n-samples 64 --n-ref 1 --model 1dof",
     "benchmarks/features.py": "--n 8 --n-times 256 --jobs 1",
 }

@@ -67,8 +67,9 @@ ringing at a structural resonance.  They do not reproduce the nonlinear
 dynamics (the response of the system's modes to the changed excitation, load
 dependence, the jump phenomena of contact loss).  The exact versions are
 simulator options: the ``relief`` and ``backlash`` options and the fault
-options of :func:`gearpipe.simulate.generate_batch`; a diagnosis that needs
-the exact physics must re-simulate rather than post-process.
+options of :func:`gearpipe.simulate.generate_batch`, and the in-model
+candidates of :mod:`gearpipe.gap._inmodel` (:data:`IN_MODEL_EFFECTS`) apply
+them by re-simulating the batch.
 """
 from __future__ import annotations
 

@@ -121,8 +121,9 @@ def test_diagnosis_names_the_model_and_says_resimulate():
     cfg.update(dict(SMALL_GRID, repetitions=4))
     sim = generate_batch(cfg, progress=False)
     real = generate_batch(dict(cfg, seed=1, model="6dof"), progress=False)
+    model = DynamicModel()
+    model.search_rows = 4  # each of the five models tried on 4 signals, the final gap on all 16
     with pytest.warns(UserWarning, match="channel 'acc_line_of_action' and the recording's 'acc_pinion_bearing'"):
-        d = diagnose_gap(sim, real, effects=["TransmissionPath", "DynamicModel"], budget=6, n_boot=20,
-                         random_state=0)
+        d = diagnose_gap(sim, real, effects=[model], budget=6, n_boot=20, random_state=0)
     assert d.effects[0]["name"] == "DynamicModel" and d.effects[0]["params"]["model_index"] == 3
     assert "re-simulate with the 6dof model" in d.headline
