@@ -60,12 +60,20 @@ def add_diagnose(gap_subparsers):
     p.add_argument("--label", default="severity", help="class column of both metas (default: severity)")
     p.add_argument("--condition", default="condition",
                    help="operating-condition column of both metas (default: condition)")
+    p.add_argument("--harmonics", default=3, type=_harmonics,
+                   help="mesh harmonics with features of their own: a number, or 'usable' for every one up to the "
+                        "usable order (default: 3; the band localisation covers every usable one either way)")
     p.add_argument("--title", help="first heading of report.md")
     p.add_argument("--overwrite", action="store_true", help="replace an existing report folder")
     p.add_argument("--no-tracking", action="store_true", help="do not log to MLflow")
     add_tracking_args(p)
     p.set_defaults(func=run_diagnose)
     return p
+
+
+def _harmonics(text):
+    """--harmonics: 'usable' or a positive integer."""
+    return "usable" if text == "usable" else positive_int(text)
 
 
 def _effect_names(text):
@@ -104,6 +112,7 @@ def run_diagnose(args):
 
     diagnosis = diagnose_gap(sim, real, effects=effects, measure=args.measure, budget=args.budget,
                              n_boot=args.n_boot, label=args.label, condition=args.condition, progress=show,
+                             n_harmonics=args.harmonics,
                              random_state=args.seed)
     seconds = time.perf_counter() - t0
     out = write_report(diagnosis, args.out, overwrite=args.overwrite, title=args.title)

@@ -463,7 +463,8 @@ def _frequency_band_table(batches, fs, n_bands=12):
 # ----------------------------------------------------------------------------- the diagnosis
 def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measure="mmd", budget=30, n_boot=100,
                  min_shrinkage=0.5, min_step_shrinkage=0.25, min_auc_shrinkage=0.5, max_effects=3, max_candidates=4,
-                 alpha=0.05, label="severity", condition="condition", progress=None, random_state=0):
+                 alpha=0.05, label="severity", condition="condition", n_harmonics=3, progress=None,
+                 random_state=0):
     """Where a simulated dataset differs from a recording, which effect causes it, how far it shrinks.
 
     Parameters
@@ -508,6 +509,16 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
         the MMD permutation p-value exceeds ``alpha``.
     label, condition : str
         Class and operating-condition columns of both metas.
+    n_harmonics : int or 'usable', default=3
+        Mesh harmonics with features of their own (power and sidebands) in
+        the default features; ``'usable'``: every harmonic up to the usable
+        order (:func:`gearpipe.features.usable_harmonics`, 12 on a 20-tooth
+        pinion at 614 samples per revolution).  The band localisation covers
+        every usable harmonic either way.  3 is the default because the
+        benchmark measured it: with all 12 harmonics (63 features instead of
+        27) a hidden shaft modulation, calibrated to remove 0.99 of the MMD,
+        was no longer named (the domain classifier kept separating the
+        two), while with 3 it was (0.995, AUC 1.0 -> 0.73).
     progress : callable, optional
         Called with a line of text as the diagnosis advances (every
         calibrated candidate, the gap test).
@@ -540,12 +551,12 @@ def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measur
     with threadpool_limits(1, user_api="blas"):
         return _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n_boot, min_shrinkage,
                              min_step_shrinkage, min_auc_shrinkage, max_effects, max_candidates, alpha, label,
-                             condition, progress, random_state)
+                             condition, n_harmonics, progress, random_state)
 
 
 def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n_boot, min_shrinkage,
                   min_step_shrinkage, min_auc_shrinkage, max_effects, max_candidates, alpha, label, condition,
-                  progress, random_state):
+                  n_harmonics, progress, random_state):
     from ..io import SignalBatch
 
     validate_type("sim_batch", sim_batch, SignalBatch)
@@ -591,10 +602,13 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
     spr_sim, spr_real = input_samples_per_rev(sim_batch), input_samples_per_rev(real_batch)
     n_revs = min(max_revs(sim_batch.n_samples, spr_sim), max_revs(real_batch.n_samples, spr_real))
     spr = max(16, int(_ANGLE_SHARE * min(spr_sim.min(), spr_real.min())))
-    # every mesh harmonic up to the usable order (a 1-DOF model puts most energy at harmonics 7-11)
-    band_kw = dict(n_harmonics=_usable_harmonics(z1, spr, _SIDEBAND_ORDERS, _BAND_WIDTH),
-                   sideband_orders=_SIDEBAND_ORDERS,
-                   width=_BAND_WIDTH, n_floor_bands=8)
+    # 'usable': every mesh harmonic up to the usable order (a 1-DOF model puts most energy at harmonics 7-11)
+    usable = _usable_harmonics(z1, spr, _SIDEBAND_ORDERS, _BAND_WIDTH)
+    if isinstance(n_harmonics, str):
+        check_option("n_harmonics", n_harmonics, ("usable",))
+        n_harmonics = usable
+    n_harmonics = ensure_int("n_harmonics", n_harmonics, minimum=1)
+    band_kw = dict(n_harmonics=n_harmonics, sideband_orders=_SIDEBAND_ORDERS, width=_BAND_WIDTH, n_floor_bands=8)
     feature_settings = None
     if feature_fn is None:
         feature_settings = dict(z1=z1, samples_per_rev=spr, n_revs=n_revs, **band_kw)

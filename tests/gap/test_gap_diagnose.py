@@ -114,12 +114,17 @@ def test_two_seeds_of_one_design_have_no_significant_gap(small_batches):
     assert d.headline.startswith("no significant gap") and lines and "no effect calibrated" in lines[-1]
 
 
-def test_features_reach_every_usable_mesh_harmonic(diagnosis):
-    """The gap features cover the mesh harmonics up to the usable order, not only 1-3 (a 1-DOF model rings at 7-11)."""
+def test_features_can_reach_every_usable_mesh_harmonic(small_batches):
+    """n_harmonics='usable': the features cover the harmonics up to the usable order (a 1-DOF model rings at 7-11)."""
     from gearpipe.features import usable_harmonics
 
-    s = diagnosis.settings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        d = diagnose_gap(*small_batches, n_harmonics="usable", budget=2, n_boot=10, random_state=0)  # null: no fit
+    s = d.settings
     expected = len(usable_harmonics(s["z1"], s["samples_per_rev"], sidebands=(3.5,)))
     assert s["features"]["n_harmonics"] == expected >= 10
-    cols = set(diagnosis.sim_features.columns)
+    cols = set(d.sim_features.columns)
     assert {f"mesh{expected}", f"mesh{expected}_sb3"} <= cols and f"mesh{expected + 1}" not in cols
+    with pytest.raises(ParameterError, match="n_harmonics"):
+        diagnose_gap(*small_batches, n_harmonics="all", budget=2, n_boot=10)
