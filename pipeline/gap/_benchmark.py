@@ -323,7 +323,7 @@ IN_MODEL_CASES = {
     "tip_relief": ("the simulator's linear tip relief, 10 um over 3 mm, on both gears", "MeshTipRelief"),
     "model_6dof": ("the 6-DOF model (bearing sensor) against a 1-DOF simulation", "DynamicModel"),
 }
-#: What the in-model cases hide, as the named effect's parameters should give it back (value, relative tolerance).
+#: What the in-model cases hide, as the named effect's parameters should give it back.
 IN_MODEL_TRUTH = {"tip_relief": {"amount_um": 10.0, "length_mm": 3.0}, "model_6dof": {"model_index": 3}}
 #: Signals a side of the controls (the issue's sizes).
 CONTROL_SIZES = (36, 72, 144)
