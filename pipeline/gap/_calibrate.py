@@ -29,7 +29,11 @@ calibration rose from 0.37 to 0.91 at the same budget).  Every evaluation
 applies the effect with one fixed ``random_state`` (common random numbers),
 so the objective is a deterministic function of the parameters and the
 whole calibration is reproducible.  The point kept is the evaluated one with
-the smallest gap on the calibration measure.
+the smallest gap on the calibration measure.  An all-integer space of at most
+``budget`` points (the model index of :class:`~gearpipe.gap.DynamicModel`) is
+evaluated point by point instead.  An in-model effect (one evaluation is a
+simulation) is searched on at most its ``search_rows`` simulated signals,
+spread evenly over the batch's rows; its final gap is computed on all of them.
 
 Data-driven starts
 ------------------
