@@ -9,6 +9,7 @@ import mlflow
 import pytest
 
 from gearpipe._validation import ParameterError
+from gearpipe.gap import EFFECTS
 from gearpipe.gap._benchmark import (
     TARGETS,
     format_benchmark,
@@ -28,7 +29,9 @@ def batches(small_batches):
 
 @pytest.fixture(scope="module")
 def cases(batches):
-    return gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20)
+    # the post-processing library as candidates (the in-model ones re-simulate: test_gap_inmodel.py)
+    return gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20,
+                         candidates=list(EFFECTS))
 
 
 def test_independent_recording_base(batches):
@@ -68,7 +71,8 @@ def test_errors(batches):
 
 
 def test_parallel_cases_give_the_serial_table(batches, cases):
-    parallel = gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20, n_jobs=2)
+    parallel = gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20, n_jobs=2,
+                             candidates=list(EFFECTS))
     cols = ["effect", "verdict", "shrinkage_mmd", "shrinkage_auc", "param_error", "loo_verdict"]
     assert parallel[cols].equals(cases[cols])
 
