@@ -7,6 +7,7 @@ listing it in ``_SUBCOMMANDS`` adds it to ``gearpipe gap``.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -59,6 +60,9 @@ def add_diagnose(gap_subparsers):
     p.add_argument("--label", default="severity", help="class column of both metas (default: severity)")
     p.add_argument("--condition", default="condition",
                    help="operating-condition column of both metas (default: condition)")
+    p.add_argument("--harmonics", default=3, type=_harmonics,
+                   help="mesh harmonics with features of their own: a number, or 'usable' for every one up to the "
+                        "usable order (default: 3; the band localisation covers every usable one either way)")
     p.add_argument("--title", help="first heading of report.md")
     p.add_argument("--overwrite", action="store_true", help="replace an existing report folder")
     p.add_argument("--no-tracking", action="store_true", help="do not log to MLflow")
@@ -67,18 +71,24 @@ def add_diagnose(gap_subparsers):
     return p
 
 
+def _harmonics(text):
+    """--harmonics: 'usable' or a positive integer."""
+    return "usable" if text == "usable" else positive_int(text)
+
+
 def _effect_names(text):
     """The names of --effects, checked against the effect library (None: all)."""
     from .._validation import ParameterError, check_option
-    from ..gap import EFFECTS
+    from ..gap import EFFECTS, IN_MODEL_EFFECTS
 
     names = parse_list(text)
     if names is None:
         return None
+    library = sorted(EFFECTS) + sorted(IN_MODEL_EFFECTS)
     if not names:
-        raise ParameterError(f"--effects {text!r} names no effect; the library has {sorted(EFFECTS)}.")
+        raise ParameterError(f"--effects {text!r} names no effect; the library has {library}.")
     for name in names:
-        check_option("--effects", name, sorted(EFFECTS))
+        check_option("--effects", name, library)
     return names
 
 
@@ -97,8 +107,13 @@ def run_diagnose(args):
         tr.client()
     sim, real = load_dataset(args.sim), load_dataset(args.real)
     t0 = time.perf_counter()
+    def show(line):  # one line per calibrated candidate: a diagnosis takes minutes
+        print(f"[{time.perf_counter() - t0:5.0f} s] {line}", file=sys.stderr, flush=True)
+
     diagnosis = diagnose_gap(sim, real, effects=effects, measure=args.measure, budget=args.budget,
-                             n_boot=args.n_boot, label=args.label, condition=args.condition, random_state=args.seed)
+                             n_boot=args.n_boot, label=args.label, condition=args.condition, progress=show,
+                             n_harmonics=args.harmonics,
+                             random_state=args.seed)
     seconds = time.perf_counter() - t0
     out = write_report(diagnosis, args.out, overwrite=args.overwrite, title=args.title)
     print(diagnosis.summary())
@@ -140,8 +155,13 @@ def add_benchmark(gap_subparsers):
                    help="run the cases on the Dask cluster of this scheduler address, e.g. tcp://host:8786 "
                         "(--jobs is then ignored; the results are the same)")
     p.add_argument("--no-hidden", action="store_true", help="skip the hidden-effect cases (run the controls only)")
-    p.add_argument("--controls", default="null,tip_relief,square_law,notch",
-                   help="comma-separated control cases, or 'none' (default: null,tip_relief,square_law,notch)")
+    p.add_argument("--controls", default="null,square_law,notch,tip_relief,model_6dof",
+                   help="comma-separated control cases (null, square_law, notch: no effect may be named) and "
+                        "in-model cases (tip_relief, model_6dof: the in-model candidate must be named), or 'none' "
+                        "(default: all five)")
+    p.add_argument("--candidates", default="all", choices=("all", "library"),
+                   help="candidates of every diagnosis: the library and the in-model effects (all), or the "
+                        "post-processing library alone (library; much faster: nothing is re-simulated)")
     p.add_argument("--control-sizes", default="36,72,144", metavar="N,...",
                    help="signals a side of the controls (default: 36,72,144)")
     p.add_argument("--out", help="also write the table of cases to this CSV file (the controls to *-controls.csv)")
@@ -154,13 +174,13 @@ def add_benchmark(gap_subparsers):
 def _control_names(text):
     """The names of --controls, checked against the control cases ([] for 'none')."""
     from .._validation import check_option
-    from ..gap._benchmark import CONTROL_CASES
+    from ..gap._benchmark import CONTROL_CASES, IN_MODEL_CASES
 
     names = parse_list(text) or []
     if names == ["none"]:
         return []
     for name in names:
-        check_option("--controls", name, list(CONTROL_CASES))
+        check_option("--controls", name, list(CONTROL_CASES) + list(IN_MODEL_CASES))
     return names
 
 
@@ -192,10 +212,12 @@ def run_benchmark(args):
 
 def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seeds, out_controls, client):
     """The hidden-effect cases, then the controls: print, write, log (``run_benchmark``'s work)."""
+    from ..gap import EFFECTS
     from ..gap._benchmark import (benchmark_batches, control_benchmark, format_benchmark, format_controls,
                                   gap_benchmark, log_benchmark, summarise_benchmark, summarise_controls)
     from ..io import write_table
 
+    candidates = list(EFFECTS) if args.candidates == "library" else None
     cases = ctrl = None
     if not args.no_hidden:
         sim, real_base = benchmark_batches(config)
@@ -207,7 +229,7 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
 
         cases = gap_benchmark(sim, real_base, effects=effects, strengths=strengths, seeds=seeds,
                               measure=args.measure, budget=args.budget, n_boot=args.n_boot, progress=show,
-                              n_jobs=args.jobs, client=client)
+                              n_jobs=args.jobs, client=client, candidates=candidates)
         print()
         print(format_benchmark(cases))
         if args.out:
@@ -220,7 +242,7 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
 
         ctrl = control_benchmark(sizes=sizes, cases=controls, seeds=seeds[:1], measure=args.measure,
                                  budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control,
-                                 client=client)
+                                 client=client, effects=candidates)
         print()
         print(format_controls(ctrl))
         if out_controls:
@@ -233,7 +255,8 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
     if tr is not None:
         params = {"effects": effects if effects is not None else "all", "strengths": strengths, "seeds": seeds,
                   "measure": args.measure, "budget": args.budget, "n_boot": args.n_boot, "config": config,
-                  "jobs": args.jobs, "scheduler": args.scheduler, "controls": controls, "control_sizes": sizes}
+                  "jobs": args.jobs, "scheduler": args.scheduler, "controls": controls, "control_sizes": sizes,
+                  "candidates": args.candidates}
         run_id = log_benchmark(cases, tr, params=params, controls=ctrl)
         print(f"MLflow run {run_id} (experiment {args.experiment!r}, store {tr.uri})")
     return 0

@@ -9,6 +9,7 @@ import mlflow
 import pytest
 
 from gearpipe._validation import ParameterError
+from gearpipe.gap import EFFECTS
 from gearpipe.gap._benchmark import (
     TARGETS,
     format_benchmark,
@@ -28,7 +29,9 @@ def batches(small_batches):
 
 @pytest.fixture(scope="module")
 def cases(batches):
-    return gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20)
+    # the post-processing library as candidates (the in-model ones re-simulate: test_gap_inmodel.py)
+    return gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20,
+                         candidates=list(EFFECTS))
 
 
 def test_independent_recording_base(batches):
@@ -68,7 +71,8 @@ def test_errors(batches):
 
 
 def test_parallel_cases_give_the_serial_table(batches, cases):
-    parallel = gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20, n_jobs=2)
+    parallel = gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20, n_jobs=2,
+                             candidates=list(EFFECTS))
     cols = ["effect", "verdict", "shrinkage_mmd", "shrinkage_auc", "param_error", "loo_verdict"]
     assert parallel[cols].equals(cases[cols])
 
@@ -88,3 +92,17 @@ def test_null_control_answers_no_significant_gap():
         control_benchmark(sizes=(13,), cases=("null",))
     with pytest.raises(ParameterError, match="Unknown control"):
         control_benchmark(cases=("nothing",))
+
+
+def test_in_model_cases_are_not_counted_as_false_namings():
+    """An in-model case should name its candidate: the false-named rate counts the controls alone."""
+    import pandas as pd
+
+    from gearpipe.gap._benchmark import IN_MODEL_CASES, summarise_controls
+
+    rows = pd.DataFrame({"case": ["null", "notch", "tip_relief"], "n_side": [36, 36, 36],
+                         "named": [False, False, True], "no_gap": [True, False, False],
+                         "expected": ["", "", IN_MODEL_CASES["tip_relief"][1]]})
+    assert summarise_controls(rows).loc[36, "false_named_rate"] == 0.0
+    rows.loc[1, "named"] = True
+    assert summarise_controls(rows).loc[36, "false_named_rate"] == 0.5
