@@ -149,12 +149,32 @@ class InModelEffect(Effect):
         raise NotImplementedError
 
     def changed(self, config):
-        """Whether the effect changes ``config`` (False: the batch is returned as it is)."""
+        """Whether the effect changes ``config`` (False: the batch is returned as it is).
+
+        Parameters
+        ----------
+        config : dict
+            The simulation's generator configuration.
+
+        Returns
+        -------
+        bool
+        """
         changes = self._changes(copy.deepcopy(config))
         return any(config.get(k) != v for k, v in changes.items())
 
     def describe(self, config=None):
-        """The change in words, for 're-simulate with ...' (``config``: the simulation's, for lengths in mm)."""
+        """The change in words, for 're-simulate with ...'.
+
+        Parameters
+        ----------
+        config : dict or None, default=None
+            The simulation's generator configuration (for lengths in mm).
+
+        Returns
+        -------
+        str
+        """
         return ", ".join(f"{k}={v:.3g}" for k, v in self.get_params().items() if isinstance(v, float))
 
     def apply(self, batch, *, random_state=None):
@@ -252,6 +272,17 @@ class MeshTipRelief(InModelEffect):
                            "on": self.on}}
 
     def describe(self, config=None):
+        """The change in words, for 're-simulate with ...'.
+
+        Parameters
+        ----------
+        config : dict or None, default=None
+            The simulation's generator configuration (for lengths in mm).
+
+        Returns
+        -------
+        str
+        """
         length = "" if config is None else f" over {self.length_fraction * _active_half(config) * 1e3:.2f} mm"
         return (f"a {self.kind} tip relief of {self.amount_um:.3g} um{length} "
                 f"({self.length_fraction:.2f} of half the active profile) on {self.on} gear(s)")
@@ -278,6 +309,17 @@ class MeshBacklash(InModelEffect):
         return {"backlash": None if self.backlash_um <= 0 else self.backlash_um * 1e-6}
 
     def describe(self, config=None):
+        """The change in words, for 're-simulate with ...'.
+
+        Parameters
+        ----------
+        config : dict or None, default=None
+            The simulation's generator configuration (for lengths in mm).
+
+        Returns
+        -------
+        str
+        """
         return f"a backlash of {self.backlash_um:.3g} um"
 
 
@@ -299,7 +341,20 @@ class MeshDamping(InModelEffect):
         self.damping_ratio = damping_ratio
 
     def guess(self, sim_batch, real_batch):
-        """The simulation's own damping ratio: the search starts at no change."""
+        """The simulation's own damping ratio: the search starts at no change.
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation (its ``info['generator']`` holds the configuration).
+        real_batch : SignalBatch
+            The recording (not read).
+
+        Returns
+        -------
+        dict
+            Parameter name -> start value; ``{}`` when the configuration lacks it.
+        """
         gen = (sim_batch.info or {}).get("generator") or {}
         value = gen.get("damping_ratio")
         lo, hi = self.bounds["damping_ratio"]
@@ -309,6 +364,17 @@ class MeshDamping(InModelEffect):
         return {"damping_ratio": float(self.damping_ratio)}
 
     def describe(self, config=None):
+        """The change in words, for 're-simulate with ...'.
+
+        Parameters
+        ----------
+        config : dict or None, default=None
+            The simulation's generator configuration (for lengths in mm).
+
+        Returns
+        -------
+        str
+        """
         return f"a mesh damping ratio of {self.damping_ratio:.3g}"
 
 
@@ -337,7 +403,20 @@ class DynamicModel(InModelEffect):
         return _MODELS[int(self.model_index)]
 
     def guess(self, sim_batch, real_batch):
-        """The simulation's own model: the search starts at no change."""
+        """The simulation's own model: the search starts at no change.
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation (its ``info['generator']`` holds the configuration).
+        real_batch : SignalBatch
+            The recording (not read).
+
+        Returns
+        -------
+        dict
+            Parameter name -> start value; ``{}`` when the configuration lacks it.
+        """
         model = ((sim_batch.info or {}).get("generator") or {}).get("model")
         return {"model_index": _MODELS.index(model)} if model in _MODELS else {}
 
@@ -345,6 +424,17 @@ class DynamicModel(InModelEffect):
         return {"model": self.model}
 
     def describe(self, config=None):
+        """The change in words, for 're-simulate with ...'.
+
+        Parameters
+        ----------
+        config : dict or None, default=None
+            The simulation's generator configuration (for lengths in mm).
+
+        Returns
+        -------
+        str
+        """
         return f"the {self.model} model"
 
 
@@ -369,7 +459,20 @@ class FaultGeometry(InModelEffect):
         self.extent = extent
 
     def guess(self, sim_batch, real_batch):
-        """The simulation's own extent (size scale 1): the search starts at no change."""
+        """The simulation's own extent (size scale 1): the search starts at no change.
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation (its ``info['generator']`` holds the configuration).
+        real_batch : SignalBatch
+            The recording (not read).
+
+        Returns
+        -------
+        dict
+            Parameter name -> start value; ``{}`` when the configuration lacks it.
+        """
         gen = (sim_batch.info or {}).get("generator") or {}
         opts = gen.get("fault_options") or {}
         for ft, key in (("crack", "extent"), ("chip", "width_fraction")):
@@ -391,4 +494,15 @@ class FaultGeometry(InModelEffect):
         return changes
 
     def describe(self, config=None):
+        """The change in words, for 're-simulate with ...'.
+
+        Parameters
+        ----------
+        config : dict or None, default=None
+            The simulation's generator configuration (for lengths in mm).
+
+        Returns
+        -------
+        str
+        """
         return f"fault sizes x {self.size_scale:.3g}, over {self.extent:.2f} of the face width"
