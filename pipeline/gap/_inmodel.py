@@ -175,7 +175,30 @@ class InModelEffect(Effect):
         -------
         str
         """
+        return self._describe(config)
+
+    def _describe(self, config):
         return ", ".join(f"{k}={v:.3g}" for k, v in self.get_params().items() if isinstance(v, float))
+
+    def guess(self, sim_batch, real_batch):
+        """Start values from the simulation's own configuration: the search starts at no change.
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation (its ``info['generator']`` holds the configuration).
+        real_batch : SignalBatch
+            The recording (not read).
+
+        Returns
+        -------
+        dict
+            Parameter name -> start value; ``{}`` when the configuration lacks it.
+        """
+        return self._guess((sim_batch.info or {}).get("generator") or {})
+
+    def _guess(self, gen):
+        return {}
 
     def apply(self, batch, *, random_state=None):
         """Return the batch re-simulated with the effect; ``batch`` is not modified.
@@ -271,18 +294,7 @@ class MeshTipRelief(InModelEffect):
         return {"relief": {"amount": self.amount_um * 1e-6, "length": float(length), "kind": self.kind,
                            "on": self.on}}
 
-    def describe(self, config=None):
-        """The change in words, for 're-simulate with ...'.
-
-        Parameters
-        ----------
-        config : dict or None, default=None
-            The simulation's generator configuration (for lengths in mm).
-
-        Returns
-        -------
-        str
-        """
+    def _describe(self, config):
         length = "" if config is None else f" over {self.length_fraction * _active_half(config) * 1e3:.2f} mm"
         return (f"a {self.kind} tip relief of {self.amount_um:.3g} um{length} "
                 f"({self.length_fraction:.2f} of half the active profile) on {self.on} gear(s)")
@@ -308,18 +320,7 @@ class MeshBacklash(InModelEffect):
     def _changes(self, config):
         return {"backlash": None if self.backlash_um <= 0 else self.backlash_um * 1e-6}
 
-    def describe(self, config=None):
-        """The change in words, for 're-simulate with ...'.
-
-        Parameters
-        ----------
-        config : dict or None, default=None
-            The simulation's generator configuration (for lengths in mm).
-
-        Returns
-        -------
-        str
-        """
+    def _describe(self, config):
         return f"a backlash of {self.backlash_um:.3g} um"
 
 
@@ -340,22 +341,8 @@ class MeshDamping(InModelEffect):
     def __init__(self, damping_ratio=0.07):
         self.damping_ratio = damping_ratio
 
-    def guess(self, sim_batch, real_batch):
-        """The simulation's own damping ratio: the search starts at no change.
-
-        Parameters
-        ----------
-        sim_batch : SignalBatch
-            The simulation (its ``info['generator']`` holds the configuration).
-        real_batch : SignalBatch
-            The recording (not read).
-
-        Returns
-        -------
-        dict
-            Parameter name -> start value; ``{}`` when the configuration lacks it.
-        """
-        gen = (sim_batch.info or {}).get("generator") or {}
+    def _guess(self, gen):
+        # The simulation's own damping ratio: the search starts at no change.
         value = gen.get("damping_ratio")
         lo, hi = self.bounds["damping_ratio"]
         return {"damping_ratio": float(value)} if isinstance(value, (int, float)) and lo <= value <= hi else {}
@@ -363,18 +350,7 @@ class MeshDamping(InModelEffect):
     def _changes(self, config):
         return {"damping_ratio": float(self.damping_ratio)}
 
-    def describe(self, config=None):
-        """The change in words, for 're-simulate with ...'.
-
-        Parameters
-        ----------
-        config : dict or None, default=None
-            The simulation's generator configuration (for lengths in mm).
-
-        Returns
-        -------
-        str
-        """
+    def _describe(self, config):
         return f"a mesh damping ratio of {self.damping_ratio:.3g}"
 
 
@@ -402,39 +378,15 @@ class DynamicModel(InModelEffect):
         """The model's name."""
         return _MODELS[int(self.model_index)]
 
-    def guess(self, sim_batch, real_batch):
-        """The simulation's own model: the search starts at no change.
-
-        Parameters
-        ----------
-        sim_batch : SignalBatch
-            The simulation (its ``info['generator']`` holds the configuration).
-        real_batch : SignalBatch
-            The recording (not read).
-
-        Returns
-        -------
-        dict
-            Parameter name -> start value; ``{}`` when the configuration lacks it.
-        """
-        model = ((sim_batch.info or {}).get("generator") or {}).get("model")
+    def _guess(self, gen):
+        # The simulation's own model: the search starts at no change.
+        model = gen.get("model")
         return {"model_index": _MODELS.index(model)} if model in _MODELS else {}
 
     def _changes(self, config):
         return {"model": self.model}
 
-    def describe(self, config=None):
-        """The change in words, for 're-simulate with ...'.
-
-        Parameters
-        ----------
-        config : dict or None, default=None
-            The simulation's generator configuration (for lengths in mm).
-
-        Returns
-        -------
-        str
-        """
+    def _describe(self, config):
         return f"the {self.model} model"
 
 
@@ -458,22 +410,8 @@ class FaultGeometry(InModelEffect):
         self.size_scale = size_scale
         self.extent = extent
 
-    def guess(self, sim_batch, real_batch):
-        """The simulation's own extent (size scale 1): the search starts at no change.
-
-        Parameters
-        ----------
-        sim_batch : SignalBatch
-            The simulation (its ``info['generator']`` holds the configuration).
-        real_batch : SignalBatch
-            The recording (not read).
-
-        Returns
-        -------
-        dict
-            Parameter name -> start value; ``{}`` when the configuration lacks it.
-        """
-        gen = (sim_batch.info or {}).get("generator") or {}
+    def _guess(self, gen):
+        # The simulation's own extent (size scale 1): the search starts at no change.
         opts = gen.get("fault_options") or {}
         for ft, key in (("crack", "extent"), ("chip", "width_fraction")):
             if ft in gen.get("fault_types", ()) and key in opts.get(ft, {}):
@@ -493,16 +431,5 @@ class FaultGeometry(InModelEffect):
             changes["severities"] = sev
         return changes
 
-    def describe(self, config=None):
-        """The change in words, for 're-simulate with ...'.
-
-        Parameters
-        ----------
-        config : dict or None, default=None
-            The simulation's generator configuration (for lengths in mm).
-
-        Returns
-        -------
-        str
-        """
+    def _describe(self, config):
         return f"fault sizes x {self.size_scale:.3g}, over {self.extent:.2f} of the face width"
