@@ -32,7 +32,7 @@ from .._validation import OutputError, umask_mode
 __all__ = ["check_folder_target", "atomic_folder", "replace_dir", "recover_folder", "folder_lock"]
 
 # Tests set this to a callable that receives the name of each step of a write
-# ("written", "locked", "swapped", "renamed-old", "moved"), e.g. to kill the process there.
+# ("created", "written", "locked", "swapped", "renamed-old", "moved"), e.g. to kill the process there.
 _STEP_HOOK = None
 
 _RENAME_EXCHANGE = 2
@@ -237,17 +237,21 @@ def atomic_folder(path, *, overwrite=False, option="--out", kind="dataset", is_k
     path = check_folder_target(path, overwrite, option=option, kind=kind, is_kind=is_kind)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        removed = _remove_stale(path)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
-        tmp.chmod(umask_mode(directory=True))  # mkdtemp is private (0o700); the output is not
+        # Creating and locking the temp folder under the parent's lock: another writer's stale sweep
+        # (also under that lock) must never see it unlocked and take it for a dead writer's.
+        with folder_lock(path.parent):
+            removed = _remove_stale_locked(path)
+            tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+            _step("created")
+            tmp.chmod(umask_mode(directory=True))  # mkdtemp is private (0o700); the output is not
+            fd = os.open(tmp, os.O_RDONLY)
+            fcntl.flock(fd, fcntl.LOCK_EX)
     except OSError as err:
         raise OutputError(f"{option} {str(path)!r}: cannot write in {path.parent} ({err.strerror or err}).") from None
     if removed:
         warnings.warn(f"{path}: removed {len(removed)} temporary folder(s) left by an interrupted write: "
                       f"{', '.join(removed)}.", RuntimeWarning, stacklevel=3)
-    fd = os.open(tmp, os.O_RDONLY)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
         yield tmp
         _step("written")
         replace_dir(tmp, path, overwrite=overwrite)

@@ -6,6 +6,7 @@ parent then checks what is on disk, and that the next write cleans up.
 """
 import os
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -131,6 +132,40 @@ def test_a_live_writers_temp_folder_is_not_removed(tmp_path):
         _atomic._STEP_HOOK = None
     assert seen["other"] == [] and len(seen["mine"]) == 1
     assert load_dataset(path).n_signals == 3
+
+
+def test_a_temp_folder_just_created_is_not_swept_by_a_concurrent_writer(tmp_path):
+    """A second writer starts right after the first has created its temp folder: its stale sweep must not
+    take that folder (not yet filled) for a dead writer's and remove it under the first writer."""
+    path = tmp_path / "ds"
+    first_created, results = threading.Event(), {}
+
+    def hook(name):
+        if name == "created" and threading.current_thread().name == "first":
+            first_created.set()
+            time.sleep(0.5)  # the second writer reaches its sweep inside this window unless the sweep waits
+
+    def writer(i):
+        try:
+            write_dataset(_batch(2 + i, i), path)
+            results[i] = "ok"
+        except Exception as err:  # noqa: BLE001 - the test reports what each writer met
+            results[i] = f"{type(err).__name__}: {err}"
+
+    _atomic._STEP_HOOK = hook
+    try:
+        first = threading.Thread(target=writer, args=(0,), name="first")
+        first.start()
+        assert first_created.wait(30)
+        second = threading.Thread(target=writer, args=(1,), name="second")
+        second.start()
+        first.join(60)
+        second.join(60)
+    finally:
+        _atomic._STEP_HOOK = None
+    assert results[0] == "ok", results  # the first writer's folder survived the second's sweep
+    assert results[1].startswith("FileExistsError"), results
+    assert load_dataset(path).n_signals == 2
 
 
 def test_a_file_at_the_path_is_refused_before_anything(tmp_path):
