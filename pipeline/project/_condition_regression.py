@@ -113,7 +113,9 @@ class ConditionRegression(TransformerMixin, BaseEstimator):
                 Cc[m] -= C[m].mean(0)
         # a condition that barely varies in training (scatter around one set point) has no slope to learn:
         # fitted on the scatter, it would extrapolate noise
-        spread = np.ptp(Cr, axis=0) > _MIN_SPREAD * np.maximum(np.abs(Cr).max(axis=0), 1e-300)
+        # (measured on the centred conditions: a condition that varies between classes but not within
+        # them leaves no within-class slope either)
+        spread = np.ptp(Cc, axis=0) > _MIN_SPREAD * np.maximum(np.abs(Cr).max(axis=0), 1e-300)
         self.coef_ = np.zeros((C.shape[1], X.shape[1]))
         if spread.any():
             Cs = Cc[:, spread]

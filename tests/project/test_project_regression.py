@@ -58,3 +58,15 @@ def test_regression_ignores_the_scatter_of_a_single_set_point():
     sp = sp + 0.3 * rng.standard_normal(sp.size)  # 1 % speed scatter, no trend to learn
     reg = ConditionRegression().fit(X, y, conditions=np.c_[sp, np.full_like(sp, 20.0)])
     assert not reg.fitted_conditions_.any() and np.all(reg.coef_ == 0)
+
+
+def test_a_condition_that_varies_only_between_classes_has_no_slope():
+    """Each class seen at its own speed: the within-class speed spread is zero, so there is no slope to
+    learn (it was a singular system before) and the features pass unchanged."""
+    rng = np.random.default_rng(3)
+    X = rng.standard_normal((60, 2))
+    y = np.repeat([0, 1], 30)
+    speed = np.repeat([20.0, 30.0], 30)
+    reg = ConditionRegression().fit(X, y, conditions=speed)
+    assert not reg.fitted_conditions_.any()
+    np.testing.assert_allclose(reg.transform(X, conditions=speed), X)
