@@ -1,6 +1,7 @@
 """A logged model a colleague can load: from its URI, in a fresh process, from the bundled code, both input forms."""
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -145,8 +146,12 @@ def test_train_and_predict_against_a_tracking_server(trained, tmp_path, capsys):
         assert "windows per severity: 1: 2" in capsys.readouterr().out
         assert any((tmp_path / "artifacts").rglob("MLmodel"))  # the artifacts went through the server
     finally:
-        os.killpg(server.pid, 15)
-        server.wait(timeout=30)
+        os.killpg(server.pid, signal.SIGTERM)
+        try:
+            server.wait(timeout=30)
+        except subprocess.TimeoutExpired:  # a loaded machine: the server's workers were slow to stop
+            os.killpg(server.pid, signal.SIGKILL)
+            server.wait(timeout=30)
 
 
 def test_an_unreachable_tracking_server_fails_within_seconds(tmp_path, capsys):
