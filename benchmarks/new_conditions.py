@@ -97,11 +97,16 @@ def _gfd_batches(root, channels):
         yield ch, batch
 
 
+#: Bumped when feature_table(features='all') gains columns (2: the mesh-harmonic levels).
+_TABLE_VERSION = 2
+
+
 def _table(name, batch, settings, cache, jobs, progress):
     """Feature table (all families) plus the seven raw statistics of the same windows, cached."""
     from gearpipe.features import feature_table
 
-    key = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:12]
+    # the table's version joins the key: a table cached before a feature was added lacks its columns
+    key = hashlib.sha256(json.dumps({**settings, "table": _TABLE_VERSION}, sort_keys=True).encode()).hexdigest()[:12]
     path = cache / f"{name}-{key}-{batch.n_signals}x{batch.n_samples}.parquet"
     if path.exists():
         return pd.read_parquet(path)
@@ -133,6 +138,8 @@ def configurations(table, default):
         configs[f"features {f}"] = make(family=f)
     for c in ("elm", "mlp", "logreg", "rf"):
         configs[f"classifier {c}"] = make(classifier=c, classifier_params=None)
+    # the mesh-harmonic levels carry the transmission path, so they are compared through a healthy reference
+    configs["features harmonics, projection reference"] = make(family="harmonics", projection="reference")
     configs["conditions appended"] = make(conditions=True)
     configs["select none"] = make(select="none")
     configs["baseline: logreg on 7 raw statistics"] = make_raw_baseline

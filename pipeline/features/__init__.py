@@ -23,6 +23,8 @@ from ._indicators import (
     indicator_features,
     mean_sideband_ratio_names,
     mean_sideband_ratios,
+    mesh_harmonic_levels,
+    mesh_level_names,
     reference_variances,
     sideband_ratio_names,
     sideband_ratios,
@@ -101,6 +103,8 @@ __all__ = [
     "indicator_features",
     "mean_sideband_ratios",
     "mean_sideband_ratio_names",
+    "mesh_harmonic_levels",
+    "mesh_level_names",
     "envelope_order_bands",
     "envelope_band_names",
     # scaling

@@ -12,7 +12,8 @@ harmonics of a gear with ``z`` teeth sit at bins ``k * z``. From its FFT come
 and on them the classical indicators FM0, FM4, M6A, M8A, NA4, NB4, energy
 ratio, sideband level factor and sideband index (Stewart 1977; Zakrajsek
 1993; Zakrajsek, Handschuh, Decker 1994; reviewed by Lebold et al. 2000), the
-log sideband-to-mesh ratios of the first mesh harmonics, and envelope-order
+log sideband-to-mesh ratios of the first mesh harmonics, the level of each
+mesh harmonic relative to the TSA's RMS, and envelope-order
 band levels at chosen orders (e.g. bearing defect orders).
 
 Degenerate signals
@@ -51,6 +52,8 @@ __all__ = [
     "sideband_ratio_names",
     "mean_sideband_ratios",
     "mean_sideband_ratio_names",
+    "mesh_harmonic_levels",
+    "mesh_level_names",
     "indicator_features",
     "envelope_order_bands",
     "envelope_band_names",
@@ -770,6 +773,95 @@ def mean_sideband_ratios(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3),
     total = np.log10((10.0 ** r).sum(axis=1)).mean(axis=0)
     out = np.concatenate([per_s, total[None]], axis=0)
     return np.moveaxis(out, 0, -1).astype(np.result_type(np.asarray(tsa).dtype, np.float32), copy=False)
+
+
+def mesh_level_names(harmonics=(1, 2, 3, 4)):
+    """Column names of :func:`mesh_harmonic_levels`: ``'mesh_level_h{k}'``.
+
+    Parameters
+    ----------
+    harmonics : sequence of int, default=(1, 2, 3, 4)
+        Mesh harmonics ``k``.
+
+    Returns
+    -------
+    tuple of str
+
+    Examples
+    --------
+    >>> from gearpipe.features import mesh_level_names
+    >>> mesh_level_names((1, 2))
+    ('mesh_level_h1', 'mesh_level_h2')
+    """
+    return tuple(f"mesh_level_h{k}" for k in harmonics)
+
+
+@fill_doc
+def mesh_harmonic_levels(tsa, z, *, harmonics=(1, 2, 3, 4), floor=_DEFAULT_FLOOR, axis=-1):
+    """Level of each mesh harmonic of a TSA relative to the TSA's RMS, in decades.
+
+    ``log10(A(k z) / rms(x - mean x))`` for each harmonic ``k``, ``A`` the
+    amplitude spectrum of the TSA ``x``. A pure mesh tone gives
+    ``log10(sqrt 2) = 0.15``. The levels describe the shape of the
+    transmission error's harmonic series, which a profile correction (tip
+    relief) changes at the same load whatever the speed; a gain cancels,
+    but a transmission path weighs each harmonic by its response at
+    ``k z f_shaft``, so across speeds they are compared through a healthy
+    reference measured at the same condition (``projection='reference'``).
+
+    Parameters
+    ----------
+    %(tsa)s
+    %(z)s
+    harmonics : sequence of int, default=(1, 2, 3, 4)
+        Mesh harmonics ``k``; ``k z`` must not exceed the Nyquist order ``N // 2``.
+    floor : float, default=1e-6
+        Amplitudes below ``floor * rms(x - mean x)`` are raised to it (a
+        missing harmonic gives about ``log10(floor)``, finite).
+    %(axis_angle)s
+
+    Returns
+    -------
+    ndarray of shape (..., len(harmonics))
+        The log10 levels (dimensionless), named by :func:`mesh_level_names`;
+        0 for an all-zero TSA.
+
+    Raises
+    ------
+    ParameterError
+        If a harmonic lies above the Nyquist order or ``tsa`` is invalid.
+
+    References
+    ----------
+    .. [1] Welbourn, D. B. (1979). Fundamental knowledge of gear noise: a
+       survey. Proc. Conf. Noise and Vibration of Engines and Transmissions,
+       IMechE (the transmission error's harmonics as the source of mesh
+       vibration).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gearpipe.features import mesh_harmonic_levels
+    >>> u = np.arange(256) / 256
+    >>> x = np.cos(2 * np.pi * 20 * u) + 0.1 * np.cos(2 * np.pi * 40 * u)
+    >>> np.round(mesh_harmonic_levels(x, 20, harmonics=(1, 2)), 3)
+    array([ 0.148, -0.852])
+    """
+    x, dtype = _prepare(tsa, axis)
+    n = x.shape[-1]
+    z = _check_teeth(z, n)
+    harmonics = _check_orders("harmonics", harmonics, 1, None)
+    if max(harmonics) * z > n // 2:
+        raise ParameterError(
+            f"Order {max(harmonics) * z} (harmonic {max(harmonics)} of z={z}) lies above the Nyquist order "
+            f"{n // 2} of a TSA with {n} samples per revolution. Use fewer 'harmonics' or more samples per revolution.")
+    floor = _check_floor(floor)
+    amp = _amplitudes(np.fft.rfft(x, axis=-1), n)
+    rms = x.std(axis=-1)[..., None]
+    level = np.maximum(amp[..., np.array(harmonics) * z], floor * rms)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(rms > 0, np.log10(level / np.where(rms > 0, rms, 1.0)), 0.0)
+    return _out(out, dtype)
 
 
 def envelope_band_names(orders):

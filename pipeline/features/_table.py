@@ -26,6 +26,8 @@ from ._indicators import (
     gear_indicators,
     mean_sideband_ratio_names,
     mean_sideband_ratios,
+    mesh_harmonic_levels,
+    mesh_level_names,
     tsa_components,
 )
 from ._vector import CONDITION_COLUMNS, FEATURE_NAMES
@@ -33,7 +35,7 @@ from ._vector import CONDITION_COLUMNS, FEATURE_NAMES
 __all__ = ["DEFAULT_FEATURES", "FEATURE_FAMILIES", "DECOMPOSE_INPUTS", "INDICATOR_PREFIX", "feature_table", "feature_columns",
            "features_from_settings", "usable_harmonics", "family_columns"]
 
-FEATURE_FAMILIES = ("paper", "indicators", "sidebands", "all", "scale_free")
+FEATURE_FAMILIES = ("paper", "indicators", "sidebands", "harmonics", "all", "scale_free")
 #: Features that grow with the signal's level (sensor gain, transmission path, load): the
 #: 'scale_free' family is 'all' without them.
 LEVEL_FEATURES = ("c1_mean", "c1_std", "c1_rms", "c1_sqrt_amplitude", "c1_mean_abs", "c1_peak",
@@ -45,6 +47,8 @@ DEFAULT_FEATURES = {"features": "scale_free", "window_revs": 4, "samples_per_rev
 DECOMPOSE_INPUTS = ("signal", "residual", "difference")
 #: Prefix of the indicator family's columns in a feature table.
 INDICATOR_PREFIX = "ind_"
+#: Prefix of the mesh-harmonic levels (the 'harmonics' family) among the indicator columns.
+_HARMONIC_PREFIX = INDICATOR_PREFIX + "mesh_level_h"
 _SIDEBANDS = (1, 2, 3)
 #: Orders up to this share of samples_per_rev pass the order tracking's anti-alias filter.
 _USABLE = 0.4
@@ -79,16 +83,23 @@ def feature_columns(table):
 
 
 def family_columns(table, family):
-    """The columns of one feature family ('paper', 'indicators', 'sidebands', 'all', 'scale_free') in a feature table.
+    """The columns of one feature family (:data:`FEATURE_FAMILIES`) in a feature table.
 
     Parameters
     ----------
     table : DataFrame
         A feature table.
-    family : {'paper', 'indicators', 'sidebands', 'all', 'scale_free'}
-        The paper's 20 features, the gear condition indicators, only the
-        mean sideband ratios, both families, or both without the features
-        that scale with the signal's level (:data:`LEVEL_FEATURES`).
+    family : {'paper', 'indicators', 'sidebands', 'harmonics', 'all', 'scale_free'}
+        The paper's 20 features, the gear condition indicators (with the
+        mean sideband ratios), only the mean sideband ratios, only the
+        mesh-harmonic levels (:func:`mesh_harmonic_levels`), all of them, or
+        the paper's and the indicators without the features that scale with
+        the signal's level (:data:`LEVEL_FEATURES`). The mesh-harmonic levels
+        are level-free too but stay out of 'scale_free': they follow the
+        transmission path as the speed moves the mesh harmonics, and on the
+        cross-condition suite they cost the within-condition ceiling
+        (0.79 -> 0.63 on the default simulation, 0.60 -> 0.51 on the harder
+        set) for a gain on the profile-correction label only.
 
     Returns
     -------
@@ -103,8 +114,9 @@ def family_columns(table, family):
     check_option("family", family, FEATURE_FAMILIES)
     cols = feature_columns(table)
     paper = [c for c in cols if c in FEATURE_NAMES]
-    ind = [c for c in cols if str(c).startswith(INDICATOR_PREFIX)]
-    chosen = {"paper": paper, "indicators": ind, "all": paper + ind,
+    harm = [c for c in cols if str(c).startswith(_HARMONIC_PREFIX)]
+    ind = [c for c in cols if str(c).startswith(INDICATOR_PREFIX) and c not in harm]
+    chosen = {"paper": paper, "indicators": ind, "harmonics": harm, "all": paper + ind + harm,
               "scale_free": [c for c in paper + ind if c not in LEVEL_FEATURES],
               "sidebands": [c for c in ind if c.startswith(INDICATOR_PREFIX + "log_sbr_mean")]}[family]
     if not chosen:
@@ -164,15 +176,22 @@ def _tsa(signals, revs, spr):
     return signals.reshape(signals.shape[:-1] + (revs, spr)).mean(axis=-2)
 
 
-def _indicator_frame(signals, revs, spr, z, harmonics, classic=True):
-    """The mean sideband ratios of each window's TSA, after the nine classic indicators if ``classic``."""
+def _indicator_frame(signals, revs, spr, z, harmonics, family):
+    """The TSA columns of a family: the nine classic indicators, the mean sideband ratios, the mesh-harmonic levels."""
     tsa = _tsa(np.asarray(signals, dtype=np.float64), revs, spr)
+    parts, names = [], []
     with warnings.catch_warnings():
         # a healthy simulated gear has no sidebands at all: the floor is the documented answer
         warnings.simplefilter("ignore", FlooredAmplitudeWarning)
-        parts = [gear_indicators(tsa, z)] if classic else []
-        parts.append(mean_sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS))
-    names = ([n.lower() for n in INDICATOR_NAMES] if classic else []) + list(mean_sideband_ratio_names(_SIDEBANDS))
+        if family not in ("sidebands", "harmonics"):
+            parts.append(gear_indicators(tsa, z))
+            names += [n.lower() for n in INDICATOR_NAMES]
+        if family != "harmonics":
+            parts.append(mean_sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS))
+            names += list(mean_sideband_ratio_names(_SIDEBANDS))
+        if family in ("harmonics", "all"):
+            parts.append(mesh_harmonic_levels(tsa, z, harmonics=harmonics))
+            names += list(mesh_level_names(harmonics))
     return pd.DataFrame(np.hstack(parts), columns=[INDICATOR_PREFIX + n for n in names])
 
 
@@ -307,7 +326,7 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
                                  decompose_options=decompose_options, signal_offset=_signal_offset)
         parts.append(paper)
     if features != "paper":
-        parts.append(_indicator_frame(sig, revs, spr, z, harmonics, classic=features != "sidebands"))
+        parts.append(_indicator_frame(sig, revs, spr, z, harmonics, features))
     if raw_statistics:
         from ..models import RAW_STAT_COLUMNS, raw_window_statistics
 

@@ -15,6 +15,8 @@ from gearpipe.features import (
     envelope_order_bands,
     gear_indicators,
     indicator_features,
+    mesh_harmonic_levels,
+    mesh_level_names,
     reference_variances,
     sideband_ratio_names,
     sideband_ratios,
@@ -222,6 +224,23 @@ def test_sideband_ratios_missing_mesh_harmonic_warns_and_stays_finite():
         out = sideband_ratios(x, Z, harmonics=(1, 2), sidebands=(1,))
     assert np.all(np.isfinite(out))
     assert out[0] == pytest.approx(np.log10(0.2))
+
+
+def test_mesh_harmonic_levels_are_the_harmonic_amplitudes_over_the_rms(rng):
+    amps = np.array([1.0, 0.3, 0.05])
+    x = sum(tone(k * Z, a, 0.4 * k) for k, a in zip((1, 2, 3), amps)) + 2.0  # the mean does not count
+    rms = np.sqrt((amps**2).sum() / 2)
+    out = mesh_harmonic_levels(x, Z, harmonics=(1, 2, 3, 4))
+    assert mesh_level_names((1, 2, 3, 4)) == tuple(f"mesh_level_h{k}" for k in (1, 2, 3, 4))
+    np.testing.assert_allclose(out[:3], np.log10(amps / rms), atol=1e-9)
+    assert -7 < out[3] < -5  # no 4th harmonic: the floor, finite
+    # a gain cancels; batches and the axis work
+    np.testing.assert_allclose(mesh_harmonic_levels(7.5 * x, Z, harmonics=(1, 2, 3)), out[:3], atol=1e-9)
+    batch = np.stack([x, 3 * x])
+    np.testing.assert_allclose(mesh_harmonic_levels(batch.T, Z, harmonics=(1, 2, 3), axis=0), [out[:3]] * 2, atol=1e-9)
+    assert np.all(mesh_harmonic_levels(np.zeros(N), Z) == 0)
+    with pytest.raises(ParameterError, match="Nyquist"):
+        mesh_harmonic_levels(x, Z, harmonics=(N // (2 * Z) + 1,))
 
 
 def test_indicator_features_is_the_family_in_one_table(rng):

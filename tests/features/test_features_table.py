@@ -32,6 +32,22 @@ def test_families_and_settings(batch):
     assert by[1] - by[0] > 1.0
 
 
+def test_the_harmonics_family_is_the_mesh_harmonic_levels_of_each_window(batch):
+    from gearpipe.features import family_columns, mesh_harmonic_levels
+    from gearpipe.order import angle_windows
+
+    table = feature_table(batch, features="harmonics", window_revs=2, samples_per_rev=256, progress=False)
+    h = table.attrs["features"]["harmonics"]
+    cols = [f"{INDICATOR_PREFIX}mesh_level_h{k}" for k in h]
+    assert feature_columns(table) == cols == family_columns(table, "harmonics")
+    w = angle_windows(batch, 2, samples_per_rev=256)
+    tsa = np.asarray(w.signals, float).reshape(w.n_signals, 2, 256).mean(axis=1)
+    np.testing.assert_allclose(table[cols].to_numpy(), mesh_harmonic_levels(tsa, 20, harmonics=h), rtol=1e-5, atol=1e-6)
+    full = feature_table(batch, features="all", window_revs=2, samples_per_rev=256, method="wpt", progress=False)
+    assert family_columns(full, "harmonics") == cols and not set(cols) & set(family_columns(full, "indicators"))
+    assert set(cols) <= set(family_columns(full, "all")) and not set(cols) & set(family_columns(full, "scale_free"))
+
+
 def test_indicators_need_revolutions(batch):
     with pytest.raises(ParameterError, match="window_revs"):
         feature_table(batch, features="indicators", window=1024, progress=False)
