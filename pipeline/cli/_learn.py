@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -367,7 +368,12 @@ def add_predict(sub):
     p.add_argument("--window", type=positive_int, help="window length in samples, for a model trained on windows in samples "
                    "(default: the model's; a different value is refused)")
     p.add_argument("--hop", type=positive_int, help="hop in samples (default: the window length)")
-    p.add_argument("--speed", type=float, required=True, help="input-shaft speed in Hz of the recording")
+    speed = p.add_mutually_exclusive_group(required=True)
+    speed.add_argument("--speed", type=float, help="input-shaft speed in Hz of the recording (constant)")
+    speed.add_argument("--speed-column", metavar="COLUMN",
+                       help="column or channel of the recording that holds the input-shaft speed in Hz at every "
+                       "sample (a run-up, a coast-down): the windows follow the shaft angle it gives (for a model "
+                       "trained on windows in revolutions)")
     p.add_argument("--load", type=float, required=True, help="load of the recording, in the training data's unit")
     add_label_arg(p)
     p.set_defaults(label=None)
@@ -387,7 +393,8 @@ def run_predict(args):
     from ..tracking import model_settings, signal_batch
     from ..tracking._model import _settings
 
-    check_range("--speed", args.speed, 0, None, low_inclusive=False, unit="Hz")
+    if args.speed is not None:
+        check_range("--speed", args.speed, 0, None, low_inclusive=False, unit="Hz")
     check_range("--load", args.load, 0, None)
     if args.out:
         check_table_target(args.out, overwrite=True)  # before the work, not after printing the results
@@ -408,6 +415,7 @@ def run_predict(args):
         if x.shape[0] != 1:
             raise ParameterError(f"{args.recording} has {x.shape[0]} channels {names}; choose one with --column.")
         x = x[0]
+    profile = _speed_profile(args, x.size, fs, settings) if args.speed_column is not None else None
     if settings.get("window_revs"):
         if args.window:
             raise ParameterError(f"The model cuts windows of {settings['window_revs']} revolutions; --window "
@@ -426,17 +434,25 @@ def run_predict(args):
             raise ParameterError(f"{args.recording}: {x.size} samples, shorter than one window of {settings['window']}.")
     settings["channel"] = None  # the recording's channel is chosen by --column
     check_live_signals(x[None], args.recording, allow_constant=args.allow_constant, ids=["the recording"])
-    frame = pd.DataFrame({"signal": [x], "speed_hz": args.speed, "load": args.load})
+    nominal = args.speed if profile is None else float(profile.mean())
+    frame = pd.DataFrame({"signal": [x], "speed_hz": nominal, "load": args.load})
     if fs:
         frame["fs"] = fs
-    features = features_from_settings(signal_batch(frame), settings)
+    batch = signal_batch(frame)
+    if profile is not None:
+        batch = dataclasses.replace(batch, speed=profile[None].astype(np.float32))  # validated again
+        settings["speed_source"] = "speed"
+    features = features_from_settings(batch, settings)
     where = "start_rev" if "start_rev" in features.columns else "start_sample"
     start = features[where].to_numpy() if where in features.columns else np.zeros(len(features), int)
     out = pd.DataFrame({"window": np.arange(len(features)), where: start})
     if fs and where == "start_sample":
         out["start_s"] = start / fs
-    elif where == "start_rev":
+    elif where == "start_rev" and profile is None:
         out["start_s"] = start / args.speed
+    elif where == "start_rev":  # the time at which the shaft angle reaches each window's start
+        revs = np.concatenate([[0.0], np.cumsum((profile[1:] + profile[:-1]) / 2) / fs])
+        out["start_s"] = np.interp(start, revs, np.arange(profile.size) / fs)
     out[label] = model.predict(features)
     if args.proba:
         proba = model.predict(features, params={"proba": True})
@@ -448,6 +464,28 @@ def run_predict(args):
     if args.out:
         write_table(out, args.out, overwrite=True)
     return 0
+
+
+def _speed_profile(args, n, fs, settings):
+    """The recording's per-sample speed column (Hz), checked against the signal and the model."""
+    from .._validation import DataFormatError
+    from ..io import read_signal
+
+    column = int(args.speed_column) if args.speed_column.lstrip("-").isdigit() else args.speed_column
+    if not settings.get("window_revs"):
+        raise ParameterError(f"--speed-column: the model cuts windows of samples, not revolutions; a speed "
+                             "profile does not apply to it. Give its constant speed with --speed.")
+    if not fs:
+        raise ParameterError(f"--speed-column needs the sampling rate of {args.recording}: give --fs.")
+    speed, _, _ = read_signal(args.recording, column=column, variable=args.variable, fs=fs)
+    speed = np.asarray(speed, dtype=float)
+    if speed.shape != (n,):
+        raise DataFormatError(f"--speed-column {args.speed_column!r}: {speed.shape} values for a signal of {n} samples.")
+    if not np.all(np.isfinite(speed)) or speed.min() <= 0:
+        raise DataFormatError(f"--speed-column {args.speed_column!r} must hold positive speeds in Hz at every sample; "
+                              f"it holds values from {np.nanmin(speed):g} to {np.nanmax(speed):g}"
+                              f"{' and NaN' if np.isnan(speed).any() else ''}.")
+    return speed
 
 
 def add_parser(subparsers):
