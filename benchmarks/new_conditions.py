@@ -140,6 +140,11 @@ def configurations(table, default):
         configs[f"classifier {c}"] = make(classifier=c, classifier_params=None)
     # the mesh-harmonic levels carry the transmission path, so they are compared through a healthy reference
     configs["features harmonics, projection reference"] = make(family="harmonics", projection="reference")
+    # the default of the last version: 'scale_free' before it held the mesh-harmonic levels
+    without = [c for c in families["scale_free"] if c not in families["harmonics"]]
+    kw = {k: v for k, v in default.items() if k != "family"}
+    configs["features scale_free without harmonics"] = (
+        lambda: make_severity_pipeline(random_state=0, feature_columns=without, **kw))
     configs["conditions appended"] = make(conditions=True)
     configs["select none"] = make(select="none")
     configs["baseline: logreg on 7 raw statistics"] = make_raw_baseline

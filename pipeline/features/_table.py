@@ -93,13 +93,8 @@ def family_columns(table, family):
         The paper's 20 features, the gear condition indicators (with the
         mean sideband ratios), only the mean sideband ratios, only the
         mesh-harmonic levels (:func:`mesh_harmonic_levels`), all of them, or
-        the paper's and the indicators without the features that scale with
-        the signal's level (:data:`LEVEL_FEATURES`). The mesh-harmonic levels
-        are level-free too but stay out of 'scale_free': they follow the
-        transmission path as the speed moves the mesh harmonics, and on the
-        cross-condition suite they cost the within-condition ceiling
-        (0.79 -> 0.63 on the default simulation, 0.60 -> 0.51 on the harder
-        set) for a gain on the profile-correction label only.
+        all without the features that scale with the signal's level
+        (:data:`LEVEL_FEATURES`).
 
     Returns
     -------
@@ -117,7 +112,7 @@ def family_columns(table, family):
     harm = [c for c in cols if str(c).startswith(_HARMONIC_PREFIX)]
     ind = [c for c in cols if str(c).startswith(INDICATOR_PREFIX) and c not in harm]
     chosen = {"paper": paper, "indicators": ind, "harmonics": harm, "all": paper + ind + harm,
-              "scale_free": [c for c in paper + ind if c not in LEVEL_FEATURES],
+              "scale_free": [c for c in paper + ind + harm if c not in LEVEL_FEATURES],
               "sidebands": [c for c in ind if c.startswith(INDICATOR_PREFIX + "log_sbr_mean")]}[family]
     if not chosen:
         raise ParameterError(f"The table holds no column of the {family!r} family; it has {cols}.")
@@ -189,7 +184,7 @@ def _indicator_frame(signals, revs, spr, z, harmonics, family):
         if family != "harmonics":
             parts.append(mean_sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS))
             names += list(mean_sideband_ratio_names(_SIDEBANDS))
-        if family in ("harmonics", "all"):
+        if family in ("harmonics", "all", "scale_free"):
             parts.append(mesh_harmonic_levels(tsa, z, harmonics=harmonics))
             names += list(mesh_level_names(harmonics))
     return pd.DataFrame(np.hstack(parts), columns=[INDICATOR_PREFIX + n for n in names])

@@ -25,9 +25,8 @@ def test_level_features_are_those_a_gain_changes(tables):
     change = (loud[cols] - quiet[cols]).abs().max() / quiet[cols].abs().max()
     assert sorted(change.index[change > 1e-4]) == sorted(LEVEL_FEATURES)
     assert change[list(LEVEL_FEATURES)].min() > 0.5
-    # the mesh-harmonic levels are level-free too, but kept out of 'scale_free' (they follow the path)
-    harmonics = set(family_columns(quiet, "harmonics"))
-    assert harmonics and set(family_columns(quiet, "scale_free")) == set(cols) - set(LEVEL_FEATURES) - harmonics
+    assert set(family_columns(quiet, "scale_free")) == set(cols) - set(LEVEL_FEATURES)
+    assert set(family_columns(quiet, "harmonics")) <= set(family_columns(quiet, "scale_free"))
 
 
 def test_scale_free_extraction_drops_the_level_columns():

@@ -45,7 +45,7 @@ def test_the_harmonics_family_is_the_mesh_harmonic_levels_of_each_window(batch):
     np.testing.assert_allclose(table[cols].to_numpy(), mesh_harmonic_levels(tsa, 20, harmonics=h), rtol=1e-5, atol=1e-6)
     full = feature_table(batch, features="all", window_revs=2, samples_per_rev=256, method="wpt", progress=False)
     assert family_columns(full, "harmonics") == cols and not set(cols) & set(family_columns(full, "indicators"))
-    assert set(cols) <= set(family_columns(full, "all")) and not set(cols) & set(family_columns(full, "scale_free"))
+    assert set(cols) <= set(family_columns(full, "all")) and set(cols) <= set(family_columns(full, "scale_free"))
 
 
 def test_indicators_need_revolutions(batch):
