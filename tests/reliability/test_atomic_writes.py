@@ -163,9 +163,12 @@ def test_a_temp_folder_just_created_is_not_swept_by_a_concurrent_writer(tmp_path
         second.join(60)
     finally:
         _atomic._STEP_HOOK = None
-    assert results[0] == "ok", results  # the first writer's folder survived the second's sweep
-    assert results[1].startswith("FileExistsError"), results
-    assert load_dataset(path).n_signals == 2
+    # the first writer's folder survived the second's sweep: whichever finished first won, and the other
+    # was refused cleanly (before the fix the first failed on its removed folder with an OutputError)
+    winners = [i for i, r in results.items() if r == "ok"]
+    assert len(winners) == 1, results
+    assert results[1 - winners[0]].startswith("FileExistsError"), results
+    assert load_dataset(path).n_signals == 2 + winners[0]
 
 
 def test_a_file_at_the_path_is_refused_before_anything(tmp_path):
