@@ -11,11 +11,14 @@ import sys
 
 from ._validation import ParameterError
 
-__all__ = ["DASK_WINDOW", "connect", "fork_is_safe", "limit_threads", "progress_bar", "run_dask",
+__all__ = ["DASK_WINDOW", "connect", "fork_is_safe", "inherited", "limit_threads", "progress_bar", "run_dask",
            "run_pool", "start_fork_pool", "start_pool", "NoBar"]
 
 #: Chunks in flight per Dask worker thread (bounds the memory of the parent).
 DASK_WINDOW = 4
+
+#: What the workers of the fork pool being started inherit (:func:`start_fork_pool`'s ``inherit``).
+_INHERITED = None
 
 
 def limit_threads():
@@ -40,18 +43,37 @@ def fork_is_safe():
     )
 
 
-def start_fork_pool(workers):
-    """A started fork-based process pool (workers inherit the imported modules: no start-up cost)."""
+def start_fork_pool(workers, inherit=None):
+    """A started fork-based process pool (workers inherit the imported modules: no start-up cost).
+
+    ``inherit`` (any object, e.g. the array of signals to work on) is what
+    :func:`inherited` returns in the workers: they share its memory with this
+    process (copy-on-write), so tasks can name a slice of it instead of
+    carrying the data through the pool's pipes. This process keeps no
+    reference to it.
+    """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    global _INHERITED
     pool = ProcessPoolExecutor(
         max_workers=workers, mp_context=multiprocessing.get_context("fork"), initializer=limit_threads
     )
-    # With 'fork' the pool launches all its processes at the first submit, before
-    # it starts its own manager thread: do it now, while this process is single-threaded.
-    pool.submit(int).result()
+    _INHERITED = inherit
+    try:
+        # With 'fork' the pool launches all its processes at the first submit, before
+        # it starts its own manager thread: do it now, while this process is single-threaded.
+        pool.submit(int).result()
+    finally:
+        _INHERITED = None
     return pool
+
+
+def inherited():
+    """In a worker of :func:`start_fork_pool`, the object passed as ``inherit``."""
+    if _INHERITED is None:
+        raise RuntimeError("Nothing was inherited: this is not a worker of start_fork_pool(..., inherit=...).")
+    return _INHERITED
 
 
 def start_pool(workers):

@@ -18,6 +18,7 @@ from sklearn.utils.validation import FLOAT_DTYPES, check_is_fitted, validate_dat
 
 from .._parallel import connect as _connect
 from .._parallel import fork_is_safe as _fork_is_safe
+from .._parallel import inherited as _inherited
 from .._parallel import progress_bar as _progress_bar
 from .._parallel import run_dask, run_pool
 from .._parallel import start_fork_pool as _start_fork_pool
@@ -108,6 +109,16 @@ def _features_chunk(signals, start, method, n_components, entropy, options, offs
             )
         out[j] = _feature_kernel(comps)
     return out
+
+
+def _features_of_inherited(stop, start, *args):
+    """:func:`_features_chunk` of ``signals[start:stop]``, the signals a fork-pool worker inherited.
+
+    A task then carries two indices instead of the chunk's samples: the pool's
+    pipes (64 kB) would pass a 0.5 MB chunk in pieces, each waiting for the
+    parent's feeder thread to be scheduled on a core the workers keep busy.
+    """
+    return _features_chunk(np.ascontiguousarray(_inherited()[start:stop], dtype=np.float64), start, *args)
 
 
 def _chunks(n, size):
@@ -265,16 +276,17 @@ def _extract_array(signals, *, method, n_components, entropy, n_jobs, client, pr
             return np.ascontiguousarray(signals[a:b], dtype=np.float64)
 
         args = (method, n_components, entropy, options, offset)
-        # Fork the workers before the progress bar exists (tqdm runs a monitor thread).
+        # Fork the workers before the progress bar exists (tqdm runs a monitor thread);
+        # they inherit the signals and are sent only the indices of their chunks.
         if client is None and workers > 1 and _fork_is_safe():
-            pool = _start_fork_pool(workers)
+            pool = _start_fork_pool(workers, inherit=signals)
         with _progress_bar(progress, total=n, unit="signal", desc=desc, dynamic_ncols=True) as bar:
             if client is not None:
                 parts = run_dask(_features_chunk, get, chunks, args, client, bar)
             elif workers == 1:
                 parts = _run_serial(get, chunks, args, bar)
             elif pool is not None:
-                parts = run_pool(_features_chunk, get, chunks, args, pool, workers, bar)
+                parts = run_pool(_features_of_inherited, lambda a, b: b, chunks, args, pool, workers, bar)
             else:
                 parts = _run_joblib(get, chunks, args, n_jobs, bar)
     finally:

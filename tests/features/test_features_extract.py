@@ -89,6 +89,25 @@ def test_processes_equal_serial_exactly(signals, serial_emd, serial_eemd, monkey
     pd.testing.assert_frame_equal(par, serial_eemd, check_exact=True)
 
 
+def test_fork_workers_read_inherited_signals_exactly(signals, serial_emd, tmp_path):
+    """Workers slice the signals they inherit: a channel of float32 signals and a memmap give the serial features."""
+    from gearpipe import _parallel
+
+    two = np.stack([signals[::-1], signals], axis=1)  # (n, 2, n_times): channel 1 is the strided view
+    batch = _batch(two, channels=("a", "b"))
+    par = extract_features(batch, method="emd", channel="b", n_jobs=2, chunk_size=3, progress=False)
+    ser = extract_features(batch, method="emd", channel="b", progress=False)
+    pd.testing.assert_frame_equal(par, ser, check_exact=True)
+    mm = np.lib.format.open_memmap(tmp_path / "x.npy", mode="w+", dtype=np.float64, shape=signals.shape)
+    mm[:] = signals
+    mm.flush()
+    par = extract_features(np.load(tmp_path / "x.npy", mmap_mode="r"), method="emd", n_jobs=2, progress=False)
+    pd.testing.assert_frame_equal(par, serial_emd, check_exact=True)
+    assert _parallel._INHERITED is None  # the parent keeps no reference to the signals
+    with pytest.raises(RuntimeError, match="Nothing was inherited"):
+        _parallel.inherited()
+
+
 def test_local_cluster_equals_serial_exactly(signals, serial_eemd):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
