@@ -31,6 +31,18 @@ def limit_threads():
         pass
 
 
+def _one_thread():
+    """A context in which BLAS/OpenMP run one thread (restored on exit)."""
+    try:
+        from threadpoolctl import threadpool_limits
+
+        return threadpool_limits(1)
+    except Exception:  # pragma: no cover - threadpoolctl is a scikit-learn dependency
+        import contextlib
+
+        return contextlib.nullcontext()
+
+
 def fork_is_safe():
     """Forking is cheap and safe on Linux when no other thread runs in this process."""
     import multiprocessing
@@ -46,6 +58,10 @@ def fork_is_safe():
 def start_fork_pool(workers, inherit=None):
     """A started fork-based process pool (workers inherit the imported modules: no start-up cost).
 
+    The workers inherit one BLAS/OpenMP thread each: the limit is set in this
+    process around the fork and restored after it, since the same call in
+    each new worker costs it some 20 ms of CPU (threadpoolctl's first call).
+
     ``inherit`` (any object, e.g. the array of signals to work on) is what
     :func:`inherited` returns in the workers: they share its memory with this
     process (copy-on-write), so tasks can name a slice of it instead of
@@ -56,14 +72,13 @@ def start_fork_pool(workers, inherit=None):
     from concurrent.futures import ProcessPoolExecutor
 
     global _INHERITED
-    pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("fork"), initializer=limit_threads
-    )
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"))
     _INHERITED = inherit
     try:
-        # With 'fork' the pool launches all its processes at the first submit, before
-        # it starts its own manager thread: do it now, while this process is single-threaded.
-        pool.submit(int).result()
+        with _one_thread():
+            # With 'fork' the pool launches all its processes at the first submit, before
+            # it starts its own manager thread: do it now, while this process is single-threaded.
+            pool.submit(int).result()
     finally:
         _INHERITED = None
     return pool

@@ -108,6 +108,27 @@ def test_fork_workers_read_inherited_signals_exactly(signals, serial_emd, tmp_pa
         _parallel.inherited()
 
 
+def _blas_threads():
+    from threadpoolctl import threadpool_info
+
+    return sorted({int(i["num_threads"]) for i in threadpool_info()})
+
+
+def test_fork_pool_workers_run_one_blas_thread_and_the_parent_keeps_its_own():
+    from threadpoolctl import threadpool_limits
+
+    from gearpipe._parallel import start_fork_pool
+
+    with threadpool_limits(2):  # a parent with more than one thread per library
+        before = _blas_threads()
+        pool = start_fork_pool(2)
+        try:
+            assert pool.submit(_blas_threads).result() == [1]
+        finally:
+            pool.shutdown()
+        assert _blas_threads() == before
+
+
 def test_local_cluster_equals_serial_exactly(signals, serial_eemd):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
