@@ -114,9 +114,9 @@ def _features_chunk(signals, start, method, n_components, entropy, options, offs
 def _features_of_inherited(stop, start, *args):
     """:func:`_features_chunk` of ``signals[start:stop]``, the signals a fork-pool worker inherited.
 
-    A task then carries two indices instead of the chunk's samples: the pool's
-    pipes (64 kB) would pass a 0.5 MB chunk in pieces, each waiting for the
-    parent's feeder thread to be scheduled on a core the workers keep busy.
+    A task then carries two indices instead of the chunk's samples (up to
+    0.5 MB copied, pickled and passed through the pool's 64 kB pipes by the
+    parent's feeder thread), and a memory-mapped dataset is read by the workers.
     """
     return _features_chunk(np.ascontiguousarray(_inherited()[start:stop], dtype=np.float64), start, *args)
 
