@@ -62,7 +62,7 @@ SHRINK = {
     "gearpipe gap diagnose": "--effects AdditiveNoise,TransmissionPath --budget 4 --n-boot 10",
     "gearpipe gap benchmark": "--effects AdditiveNoise --strengths 2 --seeds 0 --repetitions 3 --budget 4 --n-boot 10 --jobs 1 --controls none --candidates library",
     "benchmarks/simulate.py": "--n-signals 2 --n-samples 64 --n-ref 1 --model 1dof",
-    "benchmarks/features.py": "--n 8 --n-times 256 --jobs 1 --n-parallel 8 --repeats 1 --ceiling-seconds 0.02",
+    "benchmarks/features.py": "--n 8 --n-times 256 --jobs 1 --n-parallel 8 --n-eemd 2 --repeats 1 --ceiling-seconds 0.02",
     "benchmarks/features_memory.py": "--windows 200 --window 64",
 }
 #: Lines that are not run, with the reason.
