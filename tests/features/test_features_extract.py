@@ -101,8 +101,9 @@ def test_fork_workers_read_inherited_signals_exactly(signals, serial_emd, tmp_pa
     mm = np.lib.format.open_memmap(tmp_path / "x.npy", mode="w+", dtype=np.float64, shape=signals.shape)
     mm[:] = signals
     mm.flush()
-    par = extract_features(np.load(tmp_path / "x.npy", mmap_mode="r"), method="emd", n_jobs=2, progress=False)
-    pd.testing.assert_frame_equal(par, serial_emd, check_exact=True)
+    for n_jobs in (2, 3):
+        par = extract_features(np.load(tmp_path / "x.npy", mmap_mode="r"), method="emd", n_jobs=n_jobs, progress=False)
+        pd.testing.assert_frame_equal(par, serial_emd, check_exact=True)
     assert _parallel._INHERITED is None  # the parent keeps no reference to the signals
     with pytest.raises(RuntimeError, match="Nothing was inherited"):
         _parallel.inherited()
