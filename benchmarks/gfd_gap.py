@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/gfd_gap.py                       # a1, all loads, report in runs/gfd_gap
     python benchmarks/gfd_gap.py --out /tmp/gfd_gap --budget 40 --repetitions 3
+    python benchmarks/gfd_gap.py --candidates in-model,BacklashRattle --budget 8   # a reduced run
 
 What it does:
 
@@ -63,6 +64,22 @@ def _accuracy(train_batch, test_batch, feature_fn):
     return balanced_accuracy_score(yte, model.predict(Xte))
 
 
+def _candidates(spec, effects, in_model):
+    """The candidate effects named by ``--candidates`` (None: diagnose_gap's default, all of them)."""
+    if spec == "all":
+        return None
+    library = {**effects, **in_model}
+    names = []
+    for name in (n.strip() for n in spec.split(",") if n.strip()):
+        if name == "in-model":
+            names += sorted(in_model)
+        elif name in library:
+            names.append(name)
+        else:
+            sys.exit(f"--candidates: unknown effect {name!r}; choose from {sorted(library)}, 'in-model' or 'all'.")
+    return [library[n]() for n in dict.fromkeys(names)]
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--data", help="folder that holds gfd/ (default: GEARPIPE_DATA or ../shared/data)")
@@ -71,6 +88,8 @@ def main(argv=None):
     parser.add_argument("--budget", type=int, default=40)
     parser.add_argument("--n-boot", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--candidates", default="all",
+                        help="comma-separated effect names, 'in-model' for every in-model candidate, or 'all'")
     args = parser.parse_args(argv)
 
     from gearpipe.gap import EFFECTS, IN_MODEL_EFFECTS, diagnose_gap, gap_features
@@ -78,13 +97,14 @@ def main(argv=None):
     from gearpipe.io import read_gfd
     from gearpipe.simulate import simulate_gfd_twin
 
+    effects = _candidates(args.candidates, EFFECTS, IN_MODEL_EFFECTS)
     t0 = time.perf_counter()
     real = read_gfd(_data_root(args.data), fs=None, channels=("a1",), window=4300)
     twin = simulate_gfd_twin(repetitions=args.repetitions, seed=args.seed)
     print(f"recordings: {real.n_signals} windows; twin: {twin.n_signals} signals ({time.perf_counter() - t0:.0f} s)")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        d = diagnose_gap(_subset(twin, CAL_LOADS), _subset(real, CAL_LOADS), budget=args.budget,
+        d = diagnose_gap(_subset(twin, CAL_LOADS), _subset(real, CAL_LOADS), effects=effects, budget=args.budget,
                          n_boot=args.n_boot, random_state=args.seed)
     out = write_report(d, args.out, overwrite=True, title="GFD 32:80 twin against the recordings (a1, loads 0-40 %)")
     print(d.summary())
@@ -97,7 +117,8 @@ def main(argv=None):
         # unexplained: what a greedy combination reaches when no significance is demanded (exploratory only)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            free = diagnose_gap(_subset(twin, CAL_LOADS), _subset(real, CAL_LOADS), budget=args.budget,
+            free = diagnose_gap(_subset(twin, CAL_LOADS), _subset(real, CAL_LOADS), effects=effects,
+                                budget=args.budget,
                                 n_boot=args.n_boot, min_shrinkage=0.0, min_step_shrinkage=0.0,
                                 random_state=args.seed)
         print("exploratory combination (no significance demanded):")

@@ -33,7 +33,8 @@ from ._effects import (
     TransmissionPath,
     register_effect,
 )
-from ._inmodel import DynamicModel, FaultGeometry, InModelEffect, MeshBacklash, MeshDamping, MeshTipRelief, resimulate
+from ._inmodel import (DynamicModel, FaultGeometry, InModelEffect, MeshBacklash, MeshDamping, MeshTipRelief,
+                       MeshToothErrors, resimulate)
 from ._measures import (
     DomainAUCResult,
     MMDResult,
@@ -53,6 +54,7 @@ __all__ = [
     "register_effect",
     "InModelEffect",
     "MeshTipRelief",
+    "MeshToothErrors",
     "MeshBacklash",
     "MeshDamping",
     "DynamicModel",

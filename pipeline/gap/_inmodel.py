@@ -37,7 +37,7 @@ from .._validation import ParameterError
 from ._effects import Effect, register_effect
 
 __all__ = ["InModelEffect", "MeshTipRelief", "MeshBacklash", "MeshDamping", "DynamicModel", "FaultGeometry",
-           "resimulate", "generator_config"]
+           "MeshToothErrors", "resimulate", "generator_config"]
 
 # the models an in-model candidate may switch to, by index (the integer parameter of DynamicModel)
 _MODELS = ("1dof", "2dof-torsion", "4dof", "6dof", "8dof")
@@ -433,3 +433,69 @@ class FaultGeometry(InModelEffect):
 
     def _describe(self, config):
         return f"fault sizes x {self.size_scale:.3g}, over {self.extent:.2f} of the face width"
+
+
+@register_effect
+class MeshToothErrors(InModelEffect):
+    """Per-tooth pitch (spacing) errors of both wheels in the mesh (the simulator's ``tooth_errors``).
+
+    Each tooth's flank is offset along the line of action by a seeded
+    random pattern of zero mean and RMS ``pitch_rms_um`` (pinion and gear,
+    :class:`~gearpipe.simulate.ToothErrors`), which shifts the static
+    transmission error e(t) of every tooth pair: the mesh harmonics gain
+    sidebands at the shaft orders of both wheels, computed by the dynamics
+    (unlike the post-processing :class:`~gearpipe.gap.ToothProfileErrors`,
+    which modulates a finished signal).
+
+    Parameters
+    ----------
+    pitch_rms_um : float, default=0.0
+        RMS of the pitch deviations in um; 0 is every tooth exact (a no-op
+        on a simulation without tooth errors).
+    profile_ratio : float, default=0.0
+        RMS of the per-tooth profile-slope deviations as a share of
+        ``pitch_rms_um`` (not fitted: the two excite the same sidebands).
+    seed : int, default=0
+        Seed of the pattern (not fitted: a random gear is another gear; one
+        pattern is kept so that only the amount is searched).
+    on : {'both', 'pinion', 'gear'}, default='both'
+        Which wheels carry the errors.
+    """
+
+    bounds = {"pitch_rms_um": (0.0, 30.0)}
+    log_params = ("pitch_rms_um",)
+    benchmark_ranges = {"pitch_rms_um": ((1.0, 3.0), (3.0, 8.0), (8.0, 20.0))}
+
+    def __init__(self, pitch_rms_um=0.0, profile_ratio=0.0, seed=0, on="both"):
+        self.pitch_rms_um = pitch_rms_um
+        self.profile_ratio = profile_ratio
+        self.seed = seed
+        self.on = on
+
+    def _guess(self, gen):
+        # The simulation's own random pitch errors (none: 0): the search starts at no change.
+        spec = gen.get("tooth_errors")
+        if spec is None:
+            return {"pitch_rms_um": 0.0}
+        if isinstance(spec, dict) and set(spec) <= {"pitch_rms_um", "profile_rms_um", "seed", "on"}:
+            pitch = float(spec.get("pitch_rms_um", 0.0))
+            lo, hi = self.bounds["pitch_rms_um"]
+            if lo <= pitch <= hi:
+                return {"pitch_rms_um": pitch}
+        return {}
+
+    def _changes(self, config):
+        if self.pitch_rms_um <= 0:
+            return {"tooth_errors": None}
+        spec = {"pitch_rms_um": float(self.pitch_rms_um), "profile_rms_um": float(self.pitch_rms_um * self.profile_ratio),
+                "seed": int(self.seed), "on": self.on}
+        own = config.get("tooth_errors")
+        if isinstance(own, dict) and {"pitch_rms_um": 0.0, "profile_rms_um": 0.0, "seed": 0, "on": "both", **own} == spec:
+            spec = own  # the simulation's own errors, however spelt: no change
+        return {"tooth_errors": spec}
+
+    def _describe(self, config):
+        profile = (f" and profile-slope errors of {self.pitch_rms_um * self.profile_ratio:.3g} um RMS"
+                   if self.profile_ratio else "")
+        return (f"per-tooth pitch errors of {self.pitch_rms_um:.3g} um RMS{profile} on {self.on} wheel(s) "
+                f"(random pattern, seed {self.seed})")

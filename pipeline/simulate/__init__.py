@@ -22,6 +22,7 @@ from ._mesh_stiffness import (
     single_double_stiffness,
     tooth_pair_stiffness,
 )
+from ._tooth_errors import ToothErrors
 from ._profiles import Constant, Ramp, SineRipple, Tabulated, profile_from_dict
 from ._tribology import Lubricant, squeeze_film_damping, xu_friction_coefficient
 from ._twin import simulate_gfd_twin
@@ -32,6 +33,7 @@ __all__ = [
     "Spall",
     "ToothChip",
     "TipRelief",
+    "ToothErrors",
     "FAULT_TYPES",
     "make_fault",
     "max_crack_depth",

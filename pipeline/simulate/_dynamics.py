@@ -156,6 +156,11 @@ class Case:
         Factor on the mesh stiffness (manufacturing scatter).
     damping_ratio : float, default=0.07
         Mesh damping ratio (0.02-0.1 typical, review seed 001 section 2.1.3).
+    tooth_errors : ToothErrors or None, default=None
+        Per-tooth pitch and profile deviations of both wheels, added to the
+        pair's e (None: every tooth exact).  With gear-tooth errors the
+        ``phase`` also sets where in the hunting period the signal starts
+        (pinion tooth 0 meets gear tooth 0 at angle 0).
     """
 
     speed: object = 30.0
@@ -165,6 +170,7 @@ class Case:
     phase: float = 0.0
     stiffness_scale: float = 1.0
     damping_ratio: float = 0.07
+    tooth_errors: object = None
 
 
 @dataclass
@@ -524,6 +530,7 @@ def _prepare(pair, cases, *, model, drive, damping, backlash, n_per_mesh, sensor
         )
     drive = DriveTrain() if drive is None else drive
     sys = build_system(pair, model, drive, sensor)
+    errors = _error_tables(pair, cases, n_per_mesh, transition, stiffness, n_harmonics)
     cache, raw_cache = {}, {}
     tables, speeds, loads, scale, zeta, phase, tri = [], [], [], [], [], [], []
     for i, case in enumerate(cases):
@@ -570,7 +577,59 @@ def _prepare(pair, cases, *, model, drive, damping, backlash, n_per_mesh, sensor
     k_max = tables[:, :2].sum(axis=1).max()
     eig = np.linalg.eigvals(sys.A + k_max * np.outer(sys.gm, sys.g))
     sys.k_ref = float(np.sqrt(np.max(np.abs(eig))))
-    return sys, tables, speeds, loads, np.asarray(phase), c_const, mu, c_film
+    return sys, tables, speeds, loads, np.asarray(phase), c_const, mu, c_film, errors
+
+
+def _error_tables(pair, cases, n_per_mesh, transition, stiffness, n_harmonics):
+    """The tooth-error tables of a batch: None without any, else (tables, case -> table index, revolutions).
+
+    One table per distinct pattern (not per case: over the hunting period
+    a table is ``z2 / gcd(z1, z2)`` times the stiffness table's length);
+    index -1 marks a case without tooth errors.
+    """
+    from ._tooth_errors import ToothErrors
+
+    patterns, which = [], []
+    for i, case in enumerate(cases):
+        te = getattr(case, "tooth_errors", None)
+        if te is not None and not isinstance(te, ToothErrors):
+            raise TypeError(f"cases[{i}].tooth_errors must be a ToothErrors or None, got {type(te).__name__}.")
+        if te is None or not te.any():
+            which.append(-1)
+            continue
+        idx = next((k for k, p in enumerate(patterns) if p is te), None)
+        if idx is None:
+            patterns.append(te)
+            idx = len(patterns) - 1
+        which.append(idx)
+    if not patterns:
+        return None
+    if stiffness != "potential_energy" or n_harmonics is not None:
+        raise ParameterError("Tooth errors need the tooth pairs of stiffness='potential_energy' without n_harmonics.")
+    revs = max(p.revolutions(pair) for p in patterns)
+    # a pinion-only pattern (1 revolution) is tiled to the common period
+    tables = np.stack([np.tile(p.table(pair, n_per_mesh, transition), (1, revs // p.revolutions(pair)))
+                       for p in patterns])
+    return tables, np.asarray(which), revs
+
+
+def _add_tooth_errors(tab, errors, theta):
+    """Add the tooth-error deviation to the looked-up slot deviations (rows 2-3 of ``tab``), in place."""
+    if errors is None:
+        return tab
+    tables, which, revs = errors
+    n_tab = tables.shape[-1]
+    for idx in np.unique(which[which >= 0]):
+        sel = np.flatnonzero(which == idx)
+        x = np.mod(theta[sel], 2 * np.pi * revs) * (n_tab / (2 * np.pi * revs))
+        i0 = np.floor(x).astype(np.intp)
+        frac = x - i0
+        i0 %= n_tab
+        i1 = (i0 + 1) % n_tab
+        t = tables[idx]
+        value = t[:, i0] * (1 - frac[None]) + t[:, i1] * frac[None]     # (2, n_sel, m)
+        tab[sel, 2:4] += np.moveaxis(value, 0, 1)
+    return tab
 
 
 def _lookup(tables, theta):
@@ -733,7 +792,7 @@ def simulate_gear_vibration(
     if not cases:
         raise ParameterError("'cases' is empty; give at least one Case.")
     duration = n_samples / fs
-    sys, tables, speeds, loads, phase, c_const, mu, c_film = _prepare(
+    sys, tables, speeds, loads, phase, c_const, mu, c_film, errors = _prepare(
         pair, cases, model=model, drive=drive, damping=damping, backlash=backlash,
         n_per_mesh=n_per_mesh, sensor=sensor, transition=transition,
         stiffness=stiffness, n_harmonics=n_harmonics, friction=friction, lubricant=lubricant,
@@ -770,7 +829,7 @@ def simulate_gear_vibration(
         # conditions at every half step of the block
         t_fine = t0 + (start + np.arange((stop - start) * 2 * n_sub + 1) / (2 * n_sub)) / fs_int
         theta, accel, torque = _conditions(speeds, loads, phase, t_fine)
-        tab = _lookup(tables, theta)                        # (n, 4 or 8, m)
+        tab = _add_tooth_errors(_lookup(tables, theta), errors, theta)   # (n, 4 or 8, m)
         f_ext = torque[:, None, :] * sys.w_load[None, :, None] + accel[:, None, :] * sys.w_acc[None, :, None]
         c_all = _damping(tab, c_const, mu, c_film, theta)
         # the compiled kernel holds the frictionless mesh force; friction and the state record run in numpy
@@ -912,7 +971,7 @@ def simulate_reference(pair, case, *, fs, n_samples, model="6dof", drive=None, d
     from scipy.integrate import solve_ivp
 
     fs = check_fs(fs)
-    sys, tables, speeds, loads, phase, c_const, mu, c_film = _prepare(
+    sys, tables, speeds, loads, phase, c_const, mu, c_film, errors = _prepare(
         pair, [case], model=model, drive=drive, damping=damping, backlash=backlash,
         n_per_mesh=n_per_mesh, sensor=sensor, transition=transition,
         stiffness=stiffness, n_harmonics=n_harmonics, friction=friction, lubricant=lubricant,
@@ -924,7 +983,7 @@ def simulate_reference(pair, case, *, fs, n_samples, model="6dof", drive=None, d
     def forces(t, y):
         q, v = y[None, :d], y[None, d:]
         theta, accel, torque = _conditions(speeds, loads, phase, np.array([t]))
-        tab = _lookup(tables, theta)
+        tab = _add_tooth_errors(_lookup(tables, theta), errors, theta)
         c = _damping(tab, c_const, mu, c_film, theta)[:, 0]
         tab = tab[:, :, 0]
         f_ext = (torque[:, 0] * sys.w_load + accel[:, 0] * sys.w_acc)[None]

@@ -22,6 +22,7 @@ from ._dynamics import MODELS, Case, _check_friction, DriveTrain, highest_natura
 from ._faults import FAULT_TYPES, TipRelief, make_fault
 from ._geometry import GearPair
 from ._profiles import profile_from_dict
+from ._tooth_errors import ToothErrors
 from ._tribology import Lubricant
 
 __all__ = ["default_config", "load_config", "generate_batch", "generate_dataset", "DEFAULT_CONFIG_PATH"]
@@ -81,6 +82,7 @@ def validate_config(config):
     # keys added with the model family: a configuration written before them stays valid
     config.setdefault("friction", None)
     config.setdefault("lubricant", {})
+    config.setdefault("tooth_errors", None)
     _check_friction(config["friction"])
     Lubricant(**config["lubricant"])
     ensure_int("repetitions", config["repetitions"], minimum=1)
@@ -127,6 +129,7 @@ def validate_config(config):
     for k in ("stiffness", "damping_ratio", "speed", "load"):
         check_range(f"scatter.{k}", scatter.get(k, 0.0), 0, 0.2)
     pair = GearPair.from_dict(config["pair"])
+    ToothErrors.from_config(config["tooth_errors"], pair)
     config["corrections"] = validate_corrections(config.get("corrections"), pair, config.get("relief"))
     DriveTrain(**config["drive"])
     for i, sp in enumerate(config["speeds"]):
@@ -186,6 +189,8 @@ def _cases(config, pair):
     for ft in config["fault_types"]:
         classes += [(ft, level, frac) for level, frac in enumerate(_severity_levels(config, ft)) if level > 0]
     corrections = correction_classes(config["corrections"], pair, relief)
+    errors = ToothErrors.from_config(config.get("tooth_errors"), pair)
+    hunting = 1 if errors is None else errors.revolutions(pair)
     grid = [(c, s, l, r, k) for c in classes for k in range(len(corrections)) for s in range(len(speeds))
             for l in range(len(loads)) for r in range(config["repetitions"])]
     children = np.random.SeedSequence(seed).spawn(len(grid))
@@ -197,6 +202,9 @@ def _cases(config, pair):
         speed = speeds[si].scaled(1 + scatter.get("speed", 0.0) * draw[0])
         load = loads[li].scaled(1 + scatter.get("load", 0.0) * draw[1])
         phase = float(rng.uniform(0, 2 * np.pi)) if scatter.get("phase", True) else 0.0
+        if hunting > 1 and scatter.get("phase", True):
+            # where in the hunting period the signal starts (drawn last: the other draws stay as they were)
+            phase += 2 * np.pi * int(rng.integers(hunting))
         fault = make_fault(ft, pair, frac, **config["fault_options"].get(ft, {})) if ft != "healthy" else None
         case = Case(
             speed=speed,
@@ -206,6 +214,7 @@ def _cases(config, pair):
             phase=phase,
             stiffness_scale=float(np.clip(1 + scatter.get("stiffness", 0.0) * draw[2], 0.5, 1.5)),
             damping_ratio=float(np.clip(config["damping_ratio"] * (1 + scatter.get("damping_ratio", 0.0) * draw[3]), 0.0, 0.5)),
+            tooth_errors=errors,
         )
         speed_hz = speed.average(duration)
         row = {

@@ -14,6 +14,7 @@ from gearpipe.gap import (
     MeshBacklash,
     MeshDamping,
     MeshTipRelief,
+    MeshToothErrors,
     calibrate_effect,
     diagnose_gap,
     gap_features,
@@ -36,7 +37,8 @@ def tiny():
 
 
 def test_registry_keeps_in_model_apart():
-    assert set(IN_MODEL_EFFECTS) == {"MeshTipRelief", "MeshBacklash", "MeshDamping", "DynamicModel", "FaultGeometry"}
+    assert set(IN_MODEL_EFFECTS) == {"MeshTipRelief", "MeshBacklash", "MeshDamping", "DynamicModel", "FaultGeometry",
+                                     "MeshToothErrors"}
     assert not set(IN_MODEL_EFFECTS) & set(EFFECTS)
     assert all(cls.resimulates for cls in IN_MODEL_EFFECTS.values())
 
@@ -65,6 +67,19 @@ def test_relief_equals_a_fresh_simulation_with_it(tiny):
     assert both.info["generator"]["relief"]["amount"] == pytest.approx(10e-6)
     fresh2 = generate_batch(dict(cfg, relief={"amount": 10e-6, "length": 3e-3}, damping_ratio=0.03), progress=False)
     assert np.allclose(both.signals[0], fresh2.signals[1], atol=1e-5 * scale)
+
+
+def test_tooth_errors_equal_a_fresh_simulation_with_them(tiny):
+    cfg, batch = tiny
+    out = MeshToothErrors(pitch_rms_um=3.0, seed=4).apply(batch)
+    fresh = generate_batch(dict(cfg, tooth_errors={"pitch_rms_um": 3.0, "seed": 4}), progress=False)
+    scale = np.abs(fresh.signals).max()
+    assert np.allclose(out.signals, fresh.signals, atol=1e-5 * scale)
+    assert not np.allclose(out.signals, batch.signals, atol=1e-2 * scale)
+    # the simulation's own errors are no change (not simulated again), and guess starts there
+    again = MeshToothErrors(**MeshToothErrors().guess(fresh, fresh), seed=4)
+    assert again.pitch_rms_um == 3.0 and not again.changed(fresh.info["generator"])
+    assert "pitch errors of 3 um RMS" in MeshToothErrors(pitch_rms_um=3.0).describe()
 
 
 def test_model_switch_names_its_sensor(tiny):
@@ -127,3 +142,18 @@ def test_diagnosis_names_the_model_and_says_resimulate():
         d = diagnose_gap(sim, real, effects=[model], budget=6, n_boot=20, random_state=0)
     assert d.effects[0]["name"] == "DynamicModel" and d.effects[0]["params"]["model_index"] == 3
     assert "re-simulate with the 6dof model" in d.headline
+
+
+@pytest.mark.slow
+def test_calibration_recovers_hidden_tooth_errors(small_batches):
+    """Pitch errors of 5 um RMS in the 'recording' (the same gear: the candidate's pattern), amount within 20 %."""
+    sim, _ = small_batches
+    cfg = default_config()
+    cfg.update(SMALL_GRID)
+    real = generate_batch(dict(cfg, seed=1, tooth_errors={"pitch_rms_um": 5.0}), progress=False)
+    fn = functools.partial(gap_features, samples_per_rev=256)
+    effect = MeshToothErrors()
+    effect.search_rows = 4  # a cheap search on a third of the signals; the final gap on all of them
+    cal = calibrate_effect(effect, sim, fn(real), feature_fn=fn, budget=8, random_state=0)
+    assert cal.params["pitch_rms_um"] == pytest.approx(5.0, rel=0.2)
+    assert cal.score_after < 0.2 * cal.score_before
