@@ -79,6 +79,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 from scipy.spatial.distance import cdist, pdist
+from scipy.optimize import minimize_scalar
 from scipy.stats import qmc
 from sklearn.base import clone
 
@@ -444,7 +445,13 @@ def unidentified_params(effect, sim_batch, Xr, feature_fn, measure, apply_seed, 
     of the share the effect removed, the data say nothing about that value
     (a random per-signal phase, a ripple frequency with no ripple), and the
     report marks it 'not identified' instead of printing it as a finding.
-    Costs two evaluations per coordinate.  Returns the coordinate labels.
+    Costs two evaluations per coordinate.  An effect with ``ridge_points``
+    (:class:`~gearpipe.gap.MeshTipRelief`) names, per parameter, where its
+    ridge lies (the parameter moved both ways, another parameter searched,
+    8 evaluations each, over the interval where it keeps what the vibration
+    sees); the parameter is not identified when both searches find a point
+    that changes the gap by less than the same 5 %.
+    Returns the coordinate labels.
     """
     space = param_space(effect, None, fs=fs)
     current = effect.get_params()
@@ -466,6 +473,29 @@ def unidentified_params(effect, sim_batch, Xr, feature_fn, measure, apply_seed, 
                 changes.append(np.inf)  # the effect refuses the value: the value matters
         if max(changes) < _UNIDENTIFIED_SHARE * removed:
             out.append(c.label)
+    # a ridge the one-at-a-time moves do not see: the effect names where to look (an in-model effect's
+    # ``ridge_points``: a parameter moved both ways, another searched over an interval); the parameter is not
+    # identified when, moved either way, the best of that search matches the recording as well as the fit
+    ridges = getattr(effect, "ridge_points", None)
+    config = (sim_batch.info or {}).get("generator") or {}
+    for label, groups in (ridges(config, sim_batch.meta) if ridges is not None and config else {}).items():
+        if label in out or not groups:
+            continue
+        best = []
+        for fixed, free, (low, high) in groups:
+            def change(v, fixed=fixed, free=free):
+                try:
+                    moved = clone(effect).set_params(**fixed, **{free: float(v)}).apply(sim_batch,
+                                                                                       random_state=apply_seed)
+                    return abs(_score(_as_features(feature_fn(moved), "feature_fn(batch)"), Xr, measure, score_seed)
+                               - score_after)
+                except ParameterError:
+                    return np.inf
+            res = minimize_scalar(change, bounds=(low, high), method="bounded",
+                                  options={"maxiter": _RIDGE_EVALS, "xatol": 1e-3 * (high - low)})
+            best.append(float(res.fun))
+        if max(best) < _UNIDENTIFIED_SHARE * removed:
+            out.append(label)
     return out
 
 
@@ -473,6 +503,7 @@ class _BudgetExhausted(Exception):
     pass
 
 
+_RIDGE_EVALS = 8  # evaluations of the search along a ridge, per moved value
 _N_QUANTILES = 5  # quantile levels per feature that the emulator predicts
 _N_CANDIDATES = 2048  # points where the emulator is searched per proposal
 _N_COMPONENTS = 8  # principal components of the targets the emulator models

@@ -258,6 +258,29 @@ def _active_half(config):
     return 0.5 * (pair.end_of_contact - pair.start_of_contact)
 
 
+def _static_deflection(config, meta=None):
+    """Static mesh deflection F / k_mean (m) at the batch's median load, or None when the load is not a number."""
+    from ..simulate._geometry import GearPair
+    from ..simulate._mesh_stiffness import mesh_stiffness
+
+    try:
+        pair = GearPair.from_dict(config["pair"])
+        column = next((c for c in ("torque_nm", "load") if meta is not None and c in meta), None)  # the twin: %
+        if column is not None:
+            load = float(np.median(meta[column].astype(float)))
+        else:
+            load = float(config["loads"][0])
+    except (KeyError, TypeError, ValueError, IndexError):
+        return None
+    k_mean = float(mesh_stiffness(pair, np.linspace(0, 2 * np.pi / pair.z1, 512, endpoint=False)).mean())
+    return abs(load) / pair.base_radius2 / k_mean
+
+
+def _effective_length(length, amount_um, delta):
+    """The length r (1 - delta / S) of a linear relief over which the tip carries no static load, m."""
+    return length * (1 - delta / (amount_um * 1e-6))
+
+
 @register_effect
 class MeshTipRelief(InModelEffect):
     """The simulator's tip relief (seed 000 section 4), in the transmission error e(t).
@@ -295,9 +318,66 @@ class MeshTipRelief(InModelEffect):
                            "on": self.on}}
 
     def _describe(self, config):
-        length = "" if config is None else f" over {self.length_fraction * _active_half(config) * 1e3:.2f} mm"
-        return (f"a {self.kind} tip relief of {self.amount_um:.3g} um{length} "
+        if config is None:
+            return (f"a {self.kind} tip relief of {self.amount_um:.3g} um ({self.length_fraction:.2f} of half the "
+                    f"active profile) on {self.on} gear(s)")
+        length = self.length_fraction * _active_half(config)
+        text = (f"a {self.kind} tip relief of {self.amount_um:.3g} um over {length * 1e3:.2f} mm "
                 f"({self.length_fraction:.2f} of half the active profile) on {self.on} gear(s)")
+        delta = _static_deflection(config)
+        if self.kind == "linear" and delta is not None and self.amount_um * 1e-6 > delta:
+            text += (f"; the tip out of load over r(1 - delta/S) = {_effective_length(length, self.amount_um, delta) * 1e3:.2f}"
+                     f" mm at the static mesh deflection delta = {delta * 1e6:.2f} um")
+        return text
+
+    # amounts tried on each side of the fit along the ridge, and the span of lengths searched around the ridge's
+    _RIDGE_FACTORS = (0.5, 2.0)
+    _RIDGE_SPAN = 0.15
+
+    def ridge_points(self, config, meta=None):
+        """Where to look along the ridge of a linear relief: another amount, the length out of load kept.
+
+        Where a linear relief of amount S over a length r exceeds the static
+        mesh deflection delta, the relieved tip carries no static load over
+        r (1 - delta / S), and the vibration sees mostly that length: (S, r)
+        pairs on that curve differ little.  For the amount halved and
+        doubled, the length that keeps r (1 - delta / S) is searched within
+        15 % (the curve is an approximation) by the identification check of
+        :func:`~gearpipe.gap._calibrate.unidentified_params`.
+
+        Parameters
+        ----------
+        config : dict
+            The simulation's generator configuration.
+        meta : pandas.DataFrame or None, default=None
+            The batch's metadata (its median ``torque_nm``, else ``load``, in
+            N m sets delta; without it the configuration's first load).
+
+        Returns
+        -------
+        dict
+            ``{'amount_um': [(fixed, 'length_fraction', (low, high)), ...]}``:
+            per moved amount the fixed parameters and the interval of the
+            parameter searched; ``{}`` for a parabolic relief, no relief, or
+            an amount not above delta.
+        """
+        delta = _static_deflection(config, meta)
+        half = _active_half(config)
+        S = float(self.amount_um)
+        if self.kind != "linear" or delta is None or S * 1e-6 <= delta:
+            return {}
+        target = _effective_length(self.length_fraction * half, S, delta)
+        (a_lo, a_hi), (l_lo, l_hi) = self.bounds["amount_um"], self.bounds["length_fraction"]
+        groups = []
+        for f in self._RIDGE_FACTORS:
+            S2 = float(np.clip(S * f, a_lo, a_hi))
+            if S2 * 1e-6 <= delta or S2 == S:
+                continue
+            r2 = target / (1 - delta / (S2 * 1e-6)) / half
+            span = (float(np.clip(r2 * (1 - self._RIDGE_SPAN), l_lo, l_hi)),
+                    float(np.clip(r2 * (1 + self._RIDGE_SPAN), l_lo, l_hi)))
+            groups.append(({"amount_um": S2}, "length_fraction", span))
+        return {"amount_um": groups} if len(groups) == len(self._RIDGE_FACTORS) else {}
 
 
 @register_effect

@@ -157,3 +157,63 @@ def test_calibration_recovers_hidden_tooth_errors(small_batches):
     cal = calibrate_effect(effect, sim, fn(real), feature_fn=fn, budget=8, random_state=0)
     assert cal.params["pitch_rms_um"] == pytest.approx(5.0, rel=0.2)
     assert cal.score_after < 0.2 * cal.score_before
+
+
+def test_relief_ridge_keeps_the_length_out_of_load(tiny):
+    """The ridge of a linear relief: amount halved and doubled, lengths around the one keeping r (1 - delta/S)."""
+    from gearpipe.simulate import GearPair, mesh_stiffness
+
+    cfg, batch = tiny
+    gen = batch.info["generator"]
+    pair = GearPair.from_dict(gen["pair"])
+    k_mean = mesh_stiffness(pair, np.linspace(0, 2 * np.pi / pair.z1, 512, endpoint=False)).mean()
+    delta = np.median(batch.meta['load']) / pair.base_radius2 / k_mean  # static mesh deflection, about 1.4 um
+    half = 0.5 * (pair.end_of_contact - pair.start_of_contact)
+    relief = MeshTipRelief(amount_um=10.0, length_fraction=3e-3 / half)
+    groups = relief.ridge_points(gen, batch.meta)["amount_um"]
+    assert [g[0]["amount_um"] for g in groups] == [5.0, 20.0]
+    for fixed, free, (low, high) in groups:
+        r2 = 0.5 * (low + high) * half  # the middle of the span searched
+        assert free == "length_fraction"
+        assert r2 * (1 - delta / (fixed["amount_um"] * 1e-6)) == pytest.approx(3e-3 * (1 - delta / 10e-6), rel=1e-9)
+    assert "r(1 - delta/S) = 2.58 mm" in relief.describe(gen)
+    # no ridge where the relief stays below the deflection, or for a parabolic relief
+    assert relief.set_params(amount_um=1.0).ridge_points(gen, batch.meta) == {}
+    assert MeshTipRelief(amount_um=10.0, kind="parabolic").ridge_points(gen, batch.meta) == {}
+
+
+class _Product(MeshDamping):
+    """A stand-in whose signals depend on the product a * b only (a ridge), or on a and b apart."""
+
+    bounds = {"a": (0.1, 4.0), "b": (0.1, 4.0)}
+
+    def __init__(self, a=1.0, b=1.0, apart=False):
+        self.a = a
+        self.b = b
+        self.apart = apart
+
+    def apply(self, batch, *, random_state=None):
+        import dataclasses
+
+        x = np.asarray(batch.signals, dtype=float)
+        y = x * self.a * self.b if not self.apart else x * self.a + self.b * x.std() * np.sin(np.arange(x.shape[-1]))
+        return dataclasses.replace(batch, signals=y.astype(batch.signals.dtype))
+
+    def ridge_points(self, config, meta=None):
+        return {"a": [({"a": self.a * f}, "b", (0.1, 4.0)) for f in (0.5, 2.0)]}
+
+
+def test_identification_check_follows_a_ridge(tiny):
+    """One-at-a-time moves see a and b matter; along a * b = const the gap does not move: a is not identified."""
+    from gearpipe.gap._calibrate import _score, unidentified_params
+
+    def feats(b):
+        x = np.asarray(b.signals, dtype=float)
+        return np.column_stack([np.log(x.std(axis=-1)), np.log(np.abs(np.fft.rfft(x)[:, 1:40]).mean(axis=-1))])
+
+    _, batch = tiny
+    for apart, marked in ((False, ["a"]), (True, [])):
+        truth = _Product(a=1.5, b=2.0, apart=apart)
+        Xr = feats(truth.apply(batch))
+        before, after = _score(feats(batch), Xr, "mmd", 0), _score(feats(truth.apply(batch)), Xr, "mmd", 0)
+        assert unidentified_params(truth, batch, Xr, feats, "mmd", 0, 0, before, after) == marked
