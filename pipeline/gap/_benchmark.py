@@ -413,6 +413,9 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
         in-model effect an in-model case should name, '' for a control),
         ``correct`` (an in-model case named it first), ``param_error`` (its
         largest relative parameter error against :data:`IN_MODEL_TRUTH`),
+        ``ridge_error`` (tip relief: the relative error of the length out of
+        load r (1 - delta/S), what the vibration sees along the ridge),
+        ``unidentified`` (the named effect's parameters marked not identified),
         ``headline``, ``seconds``.
     """
     from ..simulate import default_config, generate_batch
@@ -453,6 +456,20 @@ def _in_model_error(case, named, sim):
     return float(p["model_index"] != truth["model_index"])
 
 
+def _in_model_ridge_error(case, named, sim):
+    """Relative error of the tip relief's length out of load r (1 - delta/S) (NaN where it has none)."""
+    from ._inmodel import _active_half, _effective_length, _static_deflection
+
+    if case != "tip_relief":
+        return np.nan
+    gen, p, truth = sim.info["generator"], named["params"], IN_MODEL_TRUTH[case]
+    delta = _static_deflection(gen, sim.meta)
+    if delta is None or p["amount_um"] * 1e-6 <= delta:
+        return np.nan
+    fitted = _effective_length(p["length_fraction"] * _active_half(gen), p["amount_um"], delta)
+    return abs(fitted / _effective_length(truth["length_mm"] * 1e-3, truth["amount_um"], delta) - 1)
+
+
 def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None):
     t0 = time.perf_counter()
     case_seed = 7919 * seed + 31 * n + (list(CONTROL_CASES) + list(IN_MODEL_CASES)).index(case)
@@ -466,6 +483,8 @@ def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None
     return {
         "expected": expected, "correct": correct,
         "param_error": _in_model_error(case, d.effects[0], sim) if correct else np.nan,
+        "ridge_error": _in_model_ridge_error(case, d.effects[0], sim) if correct else np.nan,
+        "unidentified": ",".join(d.effects[0].get("unidentified", [])) if correct else "",
         "headline": d.headline,
         "case": case, "n_side": int(n), "seed": int(seed), "status": d.status, "verdict": d.verdict,
         "named": bool(d.effects), "no_gap": d.status == "no significant gap",
@@ -504,7 +523,7 @@ def summarise_controls(controls):
 def format_controls(controls):
     """The controls as plain text: per diagnosis, then the false-named rate per size."""
     cols = ["case", "n_side", "seed", "status", "verdict", "pvalue_baseline", "auc_baseline", "best", "best_low"]
-    cols += [c for c in ("correct", "param_error") if c in controls.columns]
+    cols += [c for c in ("correct", "param_error", "ridge_error", "unidentified") if c in controls.columns]
     return "\n".join([controls[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"), "",
                       f"false-named rate per size (target <= {FALSE_NAMED_TARGET:g} at every size):",
                       summarise_controls(controls).to_string(float_format=lambda v: f"{v:.3f}")])
