@@ -449,8 +449,9 @@ def unidentified_params(effect, sim_batch, Xr, feature_fn, measure, apply_seed, 
     (:class:`~gearpipe.gap.MeshTipRelief`) names, per parameter, where its
     ridge lies (the parameter moved both ways, another parameter searched,
     8 evaluations each, over the interval where it keeps what the vibration
-    sees); the parameter is not identified when both searches find a point
-    that changes the gap by less than the same 5 %.
+    sees); the parameter is not identified when either search finds a point
+    that changes the gap by less than the same 5 % (the data cannot tell the
+    value from its half or its double).
     Returns the coordinate labels.
     """
     space = param_space(effect, None, fs=fs)
@@ -475,7 +476,8 @@ def unidentified_params(effect, sim_batch, Xr, feature_fn, measure, apply_seed, 
             out.append(c.label)
     # a ridge the one-at-a-time moves do not see: the effect names where to look (an in-model effect's
     # ``ridge_points``: a parameter moved both ways, another searched over an interval); the parameter is not
-    # identified when, moved either way, the best of that search matches the recording as well as the fit
+    # identified when, moved one way or the other, the best of that search matches the recording as well as
+    # the fit (a value the data cannot tell from its double or half is not a finding)
     ridges = getattr(effect, "ridge_points", None)
     config = (sim_batch.info or {}).get("generator") or {}
     for label, groups in (ridges(config, sim_batch.meta) if ridges is not None and config else {}).items():
@@ -494,7 +496,7 @@ def unidentified_params(effect, sim_batch, Xr, feature_fn, measure, apply_seed, 
             res = minimize_scalar(change, bounds=(low, high), method="bounded",
                                   options={"maxiter": _RIDGE_EVALS, "xatol": 1e-3 * (high - low)})
             best.append(float(res.fun))
-        if max(best) < _UNIDENTIFIED_SHARE * removed:
+        if min(best) < _UNIDENTIFIED_SHARE * removed:
             out.append(label)
     return out
 

@@ -187,16 +187,20 @@ class _Product(MeshDamping):
 
     bounds = {"a": (0.1, 4.0), "b": (0.1, 4.0)}
 
-    def __init__(self, a=1.0, b=1.0, apart=False):
+    def __init__(self, a=1.0, b=1.0, apart=False, one_way=False):
         self.a = a
         self.b = b
         self.apart = apart
+        self.one_way = one_way
 
     def apply(self, batch, *, random_state=None):
         import dataclasses
 
         x = np.asarray(batch.signals, dtype=float)
-        y = x * self.a * self.b if not self.apart else x * self.a + self.b * x.std() * np.sin(np.arange(x.shape[-1]))
+        tone = x.std() * np.sin(np.arange(x.shape[-1]))
+        y = x * self.a * self.b if not self.apart else x * self.a + self.b * tone
+        if self.one_way and self.a > 1.6:  # the ridge ends above a = 1.6
+            y = y + 3 * self.a * tone
         return dataclasses.replace(batch, signals=y.astype(batch.signals.dtype))
 
     def ridge_points(self, config, meta=None):
@@ -204,7 +208,10 @@ class _Product(MeshDamping):
 
 
 def test_identification_check_follows_a_ridge(tiny):
-    """One-at-a-time moves see a and b matter; along a * b = const the gap does not move: a is not identified."""
+    """One-at-a-time moves see a and b matter; along a * b = const the gap does not move: a is not identified.
+
+    The one-way case also checks the ridge search: without it a would be marked identified (moving a up ends the
+    ridge; with b fixed, moving a down changes the gap)."""
     from gearpipe.gap._calibrate import _score, unidentified_params
 
     def feats(b):
@@ -212,8 +219,9 @@ def test_identification_check_follows_a_ridge(tiny):
         return np.column_stack([np.log(x.std(axis=-1)), np.log(np.abs(np.fft.rfft(x)[:, 1:40]).mean(axis=-1))])
 
     _, batch = tiny
-    for apart, marked in ((False, ["a"]), (True, [])):
-        truth = _Product(a=1.5, b=2.0, apart=apart)
+    # a ridge both ways, none, and one way only (a = 1.5 cannot be told from 0.75 with b doubled)
+    for apart, one_way, marked in ((False, False, ["a"]), (True, False, []), (False, True, ["a"])):
+        truth = _Product(a=1.5, b=2.0, apart=apart, one_way=one_way)
         Xr = feats(truth.apply(batch))
         before, after = _score(feats(batch), Xr, "mmd", 0), _score(feats(truth.apply(batch)), Xr, "mmd", 0)
         assert unidentified_params(truth, batch, Xr, feats, "mmd", 0, 0, before, after) == marked
