@@ -333,9 +333,12 @@ CONTROL_CASES = {
 IN_MODEL_CASES = {
     "tip_relief": ("the simulator's linear tip relief, 10 um over 3 mm, on both gears", "MeshTipRelief"),
     "model_6dof": ("the 6-DOF model (bearing sensor) against a 1-DOF simulation", "DynamicModel"),
+    "tooth_errors": ("per-tooth pitch errors of 5 um RMS on both wheels (the candidate's pattern, seed 0)",
+                     "MeshToothErrors"),
 }
 #: What the in-model cases hide, as the named effect's parameters should give it back.
-IN_MODEL_TRUTH = {"tip_relief": {"amount_um": 10.0, "length_mm": 3.0}, "model_6dof": {"model_index": 3}}
+IN_MODEL_TRUTH = {"tip_relief": {"amount_um": 10.0, "length_mm": 3.0}, "model_6dof": {"model_index": 3},
+                  "tooth_errors": {"pitch_rms_um": 5.0}}
 #: Signals a side of the controls (the issue's sizes).
 CONTROL_SIZES = (36, 72, 144)
 #: The issue's target for the controls: at most this share names an effect, at every size.
@@ -356,6 +359,8 @@ def _control_recording(case, real_base, cfg, seed):
         return generate_batch(dict(cfg, seed=seed + 1, relief={"amount": 10e-6, "length": 3e-3}), progress=False)
     if case == "model_6dof":
         return generate_batch(dict(cfg, seed=seed + 1, model="6dof"), progress=False)
+    if case == "tooth_errors":
+        return generate_batch(dict(cfg, seed=seed + 1, tooth_errors={"pitch_rms_um": 5.0, "seed": 0}), progress=False)
     x = np.asarray(real_base.signals, dtype=float)
     if case == "square_law":
         rms = np.sqrt(np.mean(x**2, axis=-1, keepdims=True))
@@ -377,7 +382,7 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
     library as candidates.  A null case should answer 'no significant gap';
     no case should name an effect (the library holds none of their causes).
     The in-model cases of :data:`IN_MODEL_CASES` (a hidden tip relief, a
-    6-DOF 'recording') should name their in-model candidate instead, with
+    6-DOF 'recording', hidden tooth errors) should name their in-model candidate instead, with
     the hidden parameters given back.
 
     Parameters
@@ -453,6 +458,8 @@ def _in_model_error(case, named, sim):
     if case == "tip_relief":
         length_mm = p["length_fraction"] * _active_half(sim.info["generator"]) * 1e3
         return max(abs(p["amount_um"] / truth["amount_um"] - 1), abs(length_mm / truth["length_mm"] - 1))
+    if case == "tooth_errors":
+        return abs(p["pitch_rms_um"] / truth["pitch_rms_um"] - 1)
     return float(p["model_index"] != truth["model_index"])
 
 
