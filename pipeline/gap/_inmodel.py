@@ -37,7 +37,7 @@ from .._validation import ParameterError
 from ._effects import Effect, register_effect
 
 __all__ = ["InModelEffect", "MeshTipRelief", "MeshBacklash", "MeshDamping", "DynamicModel", "FaultGeometry",
-           "resimulate", "generator_config"]
+           "MeshToothErrors", "resimulate", "generator_config"]
 
 # the models an in-model candidate may switch to, by index (the integer parameter of DynamicModel)
 _MODELS = ("1dof", "2dof-torsion", "4dof", "6dof", "8dof")
@@ -258,6 +258,29 @@ def _active_half(config):
     return 0.5 * (pair.end_of_contact - pair.start_of_contact)
 
 
+def _static_deflection(config, meta=None):
+    """Static mesh deflection F / k_mean (m) at the batch's median load, or None when the load is not a number."""
+    from ..simulate._geometry import GearPair
+    from ..simulate._mesh_stiffness import mesh_stiffness
+
+    try:
+        pair = GearPair.from_dict(config["pair"])
+        column = next((c for c in ("torque_nm", "load") if meta is not None and c in meta), None)  # the twin: %
+        if column is not None:
+            load = float(np.median(meta[column].astype(float)))
+        else:
+            load = float(config["loads"][0])
+    except (KeyError, TypeError, ValueError, IndexError):
+        return None
+    k_mean = float(mesh_stiffness(pair, np.linspace(0, 2 * np.pi / pair.z1, 512, endpoint=False)).mean())
+    return abs(load) / pair.base_radius2 / k_mean
+
+
+def _effective_length(length, amount_um, delta):
+    """The length r (1 - delta / S) of a linear relief over which the tip carries no static load, m."""
+    return length * (1 - delta / (amount_um * 1e-6))
+
+
 @register_effect
 class MeshTipRelief(InModelEffect):
     """The simulator's tip relief (seed 000 section 4), in the transmission error e(t).
@@ -295,9 +318,66 @@ class MeshTipRelief(InModelEffect):
                            "on": self.on}}
 
     def _describe(self, config):
-        length = "" if config is None else f" over {self.length_fraction * _active_half(config) * 1e3:.2f} mm"
-        return (f"a {self.kind} tip relief of {self.amount_um:.3g} um{length} "
+        if config is None:
+            return (f"a {self.kind} tip relief of {self.amount_um:.3g} um ({self.length_fraction:.2f} of half the "
+                    f"active profile) on {self.on} gear(s)")
+        length = self.length_fraction * _active_half(config)
+        text = (f"a {self.kind} tip relief of {self.amount_um:.3g} um over {length * 1e3:.2f} mm "
                 f"({self.length_fraction:.2f} of half the active profile) on {self.on} gear(s)")
+        delta = _static_deflection(config)
+        if self.kind == "linear" and delta is not None and self.amount_um * 1e-6 > delta:
+            text += (f"; the tip out of load over r(1 - delta/S) = {_effective_length(length, self.amount_um, delta) * 1e3:.2f}"
+                     f" mm at the static mesh deflection delta = {delta * 1e6:.2f} um")
+        return text
+
+    # amounts tried on each side of the fit along the ridge, and the span of lengths searched around the ridge's
+    _RIDGE_FACTORS = (0.5, 2.0)
+    _RIDGE_SPAN = 0.15
+
+    def ridge_points(self, config, meta=None):
+        """Where to look along the ridge of a linear relief: another amount, the length out of load kept.
+
+        Where a linear relief of amount S over a length r exceeds the static
+        mesh deflection delta, the relieved tip carries no static load over
+        r (1 - delta / S), and the vibration sees mostly that length: (S, r)
+        pairs on that curve differ little.  For the amount halved and
+        doubled, the length that keeps r (1 - delta / S) is searched within
+        15 % (the curve is an approximation) by the identification check of
+        :func:`~gearpipe.gap._calibrate.unidentified_params`.
+
+        Parameters
+        ----------
+        config : dict
+            The simulation's generator configuration.
+        meta : pandas.DataFrame or None, default=None
+            The batch's metadata (its median ``torque_nm``, else ``load``, in
+            N m sets delta; without it the configuration's first load).
+
+        Returns
+        -------
+        dict
+            ``{'amount_um': [(fixed, 'length_fraction', (low, high)), ...]}``:
+            per moved amount the fixed parameters and the interval of the
+            parameter searched; ``{}`` for a parabolic relief, no relief, or
+            an amount not above delta.
+        """
+        delta = _static_deflection(config, meta)
+        half = _active_half(config)
+        S = float(self.amount_um)
+        if self.kind != "linear" or delta is None or S * 1e-6 <= delta:
+            return {}
+        target = _effective_length(self.length_fraction * half, S, delta)
+        (a_lo, a_hi), (l_lo, l_hi) = self.bounds["amount_um"], self.bounds["length_fraction"]
+        groups = []
+        for f in self._RIDGE_FACTORS:
+            S2 = float(np.clip(S * f, a_lo, a_hi))
+            if S2 * 1e-6 <= delta or S2 == S:
+                continue
+            r2 = target / (1 - delta / (S2 * 1e-6)) / half
+            span = (float(np.clip(r2 * (1 - self._RIDGE_SPAN), l_lo, l_hi)),
+                    float(np.clip(r2 * (1 + self._RIDGE_SPAN), l_lo, l_hi)))
+            groups.append(({"amount_um": S2}, "length_fraction", span))
+        return {"amount_um": groups} if len(groups) == len(self._RIDGE_FACTORS) else {}
 
 
 @register_effect
@@ -433,3 +513,69 @@ class FaultGeometry(InModelEffect):
 
     def _describe(self, config):
         return f"fault sizes x {self.size_scale:.3g}, over {self.extent:.2f} of the face width"
+
+
+@register_effect
+class MeshToothErrors(InModelEffect):
+    """Per-tooth pitch (spacing) errors of both wheels in the mesh (the simulator's ``tooth_errors``).
+
+    Each tooth's flank is offset along the line of action by a seeded
+    random pattern of zero mean and RMS ``pitch_rms_um`` (pinion and gear,
+    :class:`~gearpipe.simulate.ToothErrors`), which shifts the static
+    transmission error e(t) of every tooth pair: the mesh harmonics gain
+    sidebands at the shaft orders of both wheels, computed by the dynamics
+    (unlike the post-processing :class:`~gearpipe.gap.ToothProfileErrors`,
+    which modulates a finished signal).
+
+    Parameters
+    ----------
+    pitch_rms_um : float, default=0.0
+        RMS of the pitch deviations in um; 0 is every tooth exact (a no-op
+        on a simulation without tooth errors).
+    profile_ratio : float, default=0.0
+        RMS of the per-tooth profile-slope deviations as a share of
+        ``pitch_rms_um`` (not fitted: the two excite the same sidebands).
+    seed : int, default=0
+        Seed of the pattern (not fitted: a random gear is another gear; one
+        pattern is kept so that only the amount is searched).
+    on : {'both', 'pinion', 'gear'}, default='both'
+        Which wheels carry the errors.
+    """
+
+    bounds = {"pitch_rms_um": (0.0, 30.0)}
+    log_params = ("pitch_rms_um",)
+    benchmark_ranges = {"pitch_rms_um": ((1.0, 3.0), (3.0, 8.0), (8.0, 20.0))}
+
+    def __init__(self, pitch_rms_um=0.0, profile_ratio=0.0, seed=0, on="both"):
+        self.pitch_rms_um = pitch_rms_um
+        self.profile_ratio = profile_ratio
+        self.seed = seed
+        self.on = on
+
+    def _guess(self, gen):
+        # The simulation's own random pitch errors (none: 0): the search starts at no change.
+        spec = gen.get("tooth_errors")
+        if spec is None:
+            return {"pitch_rms_um": 0.0}
+        if isinstance(spec, dict) and set(spec) <= {"pitch_rms_um", "profile_rms_um", "seed", "on"}:
+            pitch = float(spec.get("pitch_rms_um", 0.0))
+            lo, hi = self.bounds["pitch_rms_um"]
+            if lo <= pitch <= hi:
+                return {"pitch_rms_um": pitch}
+        return {}
+
+    def _changes(self, config):
+        if self.pitch_rms_um <= 0:
+            return {"tooth_errors": None}
+        spec = {"pitch_rms_um": float(self.pitch_rms_um), "profile_rms_um": float(self.pitch_rms_um * self.profile_ratio),
+                "seed": int(self.seed), "on": self.on}
+        own = config.get("tooth_errors")
+        if isinstance(own, dict) and {"pitch_rms_um": 0.0, "profile_rms_um": 0.0, "seed": 0, "on": "both", **own} == spec:
+            spec = own  # the simulation's own errors, however spelt: no change
+        return {"tooth_errors": spec}
+
+    def _describe(self, config):
+        profile = (f" and profile-slope errors of {self.pitch_rms_um * self.profile_ratio:.3g} um RMS"
+                   if self.profile_ratio else "")
+        return (f"per-tooth pitch errors of {self.pitch_rms_um:.3g} um RMS{profile} on {self.on} wheel(s) "
+                f"(random pattern, seed {self.seed})")
