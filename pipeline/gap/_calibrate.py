@@ -44,7 +44,11 @@ transmission path's resonance where the recording's spectrum most exceeds the
 simulation's), other values are fixed on the effect (the per-tooth error
 pattern that :class:`~gearpipe.gap.ToothProfileErrors` measures by
 demodulating the recording's mesh harmonics: a randomly drawn gear is another
-gear than the recording's, and no RMS makes its sidebands match).
+gear than the recording's, and no RMS makes its sidebands match), and so are
+the bounded values an effect lists in ``measured_params`` (the defect order of
+a :class:`~gearpipe.gap.BearingTone`, read off the recording's envelope
+spectrum within about 0.1 %, where a search over the box ended 1-100 % off and
+left a quarter to three quarters of the gap).
 
 Which parameters are fitted
 ---------------------------
@@ -419,6 +423,14 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
                       tuple(c.label for c in space), apply_seed)
     state = {"apply_seed": apply_seed, "score_seed": score_seed, "cache": cache}
     return cal, best, Xs1, score_seed, batch_after, state
+
+
+def _unmeasured(effect, guessed):
+    """The parameters to fit when ``guessed`` measured some (``measured_params``); None: the default set."""
+    measured = [k for k in getattr(effect, "measured_params", ()) if k in guessed]
+    if not measured:
+        return None
+    return [k for k in (getattr(effect, "fit_params", None) or effect.bounds) if k not in measured]
 
 
 def _integer_grid(space, limit=64):
@@ -814,11 +826,14 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
     rows, fits = [], []
     for effect, ss in zip(effects, seeds):
         rng = np.random.default_rng(ss)
+        fitted = None
         if real_batch is not None:
-            effect = clone(effect).set_params(**effect.guess(sim_batch, real_batch))
+            guessed = effect.guess(sim_batch, real_batch)
+            effect = clone(effect).set_params(**guessed)
+            fitted = _unmeasured(effect, guessed)
         try:
             cal, _, Xs1, score_seed, _, state = _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget,
-                                                            None, rng)
+                                                            fitted, rng)
         except ParameterError as err:
             if "feature_fn" in str(err):
                 raise
@@ -830,17 +845,17 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
                          "apply_seed": None, "new_gaps": [],
                          "note": str(err)})
             continue
-        fits.append([effect, cal, Xs1, score_seed, rng, state])
+        fits.append([effect, cal, Xs1, score_seed, rng, state, fitted])
         if progress is not None:
             progress(f"calibrated {cal.effect_name} ({len(fits)} of {len(effects)}): "
                      f"removes {_shrinkage(cal.score_before, cal.score_after):.2f} of the gap")
     # the most promising candidates get further budgets, continuing their search
     for fit in sorted(fits, key=lambda f: f[1].score_after)[:refine]:
-        effect, _, _, _, rng, state = fit
+        effect, _, _, _, rng, state, fitted = fit
         cal, _, Xs1, _, _, _ = _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure,
-                                          (1 + _REFINE_BUDGETS) * budget, None, rng, resume=state)
+                                          (1 + _REFINE_BUDGETS) * budget, fitted, rng, resume=state)
         fit[1:3] = [cal, Xs1]
-    for effect, cal, Xs1, score_seed, rng, _ in fits:
+    for effect, cal, Xs1, score_seed, rng, _, _ in fits:
 
         shrink = _shrinkage(cal.score_before, cal.score_after)
         opened = new_gaps(Xs0, Xs1, Xr, feature_names)

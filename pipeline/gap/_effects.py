@@ -44,7 +44,12 @@ An effect is a class that
   while its bounded parameters are fitted.  The default returns ``{}`` (no
   guess); a guess never raises for data it cannot use but returns ``{}``,
   since it is optional help.  ``real_batch`` may have ``fs=None`` (only
-  ``meta['samples_per_rev']`` known), ``sim_batch`` always has its ``fs``.
+  ``meta['samples_per_rev']`` known), ``sim_batch`` always has its ``fs``;
+* optionally declares ``measured_params``: bounded parameters that a guess
+  *measures* rather than starts: when ``guess`` returns one, the calibrator
+  fixes it at the measured value and fits the others (a bearing's defect
+  order, read off the envelope spectrum far more precisely than a search
+  over the box finds it).
 
 ``Effect.apply(batch, *, random_state=None)`` validates the parameters against
 ``bounds`` (errors name the effect, the parameter, the range and the value),
@@ -295,6 +300,122 @@ def _excess_frequency(sim_batch, real_batch, low, high):
         return None
 
 
+def _impact_band(sim_batch, real_batch, order, low, high):
+    """Centre in Hz and power share of the band whose power the recording modulates at ``order``, or None.
+
+    Impacts at a defect order ring a resonance: the power of that band, and
+    of no other as strongly, rises and falls once per impact.  Every signal's
+    short-time spectrogram (channel 0, about 160 Hz bins, hop 1/16 of the
+    segment), divided by its total power (level-free), gives per frequency
+    bin the magnitude of its Fourier coefficient along time at the defect
+    frequency ``order * meta['speed_hz']`` (the cyclic power at that
+    cyclic frequency: the spectral correlation of cyclostationary analysis);
+    averaged per side, the recording's excess over the simulation, smoothed
+    over three bins, peaks at the resonance.  The plain power excess peaks
+    instead where the two sides' mesh resonances differ by their scatter,
+    and the log ratio where neither has power (below the mesh frequency); on
+    the benchmark's bearing tones this found the resonance within 3 % in 6 of
+    6 cases, the power excess in 4 and the log ratio in 2.  The share is the
+    positive part of the recording's excess of level-free power within 30 %
+    of that frequency.  None when either sampling rate or speed is unknown or
+    the rates differ.
+
+    Returns
+    -------
+    (float, float) or None
+        ``(frequency_hz, share)``, share in [0, 0.99].
+
+    References
+    ----------
+    .. [1] Antoni, J. (2009). Cyclostationarity by examples. Mechanical
+       Systems and Signal Processing, 23(4), 987-1036.
+    """
+    try:
+        fs = float(sim_batch.fs)
+        if real_batch.fs is None or float(real_batch.fs) != fs:
+            return None
+        cyclic, power = [], []
+        for batch in (sim_batch, real_batch):
+            x = np.asarray(batch.signals, dtype=float)
+            x = x[:, 0] if x.ndim == 3 else x
+            speed = batch.meta["speed_hz"].to_numpy(float)
+            if not np.all(np.isfinite(speed) & (speed > 0)):
+                return None
+            nperseg = min(x.shape[-1], 1 << int(np.log2(fs / 160.0)))
+            f, t, Z = signal.stft(x, fs=fs, nperseg=nperseg, noverlap=nperseg - max(1, nperseg // 16),
+                                  boundary=None, padded=False, axis=-1)
+            P = np.abs(Z) ** 2
+            P /= P.sum(axis=(1, 2), keepdims=True) + 1e-300
+            phase = np.exp(-2j * np.pi * (order * speed)[:, None] * t[None, :])
+            cyclic.append(np.abs(np.einsum("nft,nt->nf", P, phase)).mean(axis=0))
+            power.append(P.sum(axis=-1).mean(axis=0))
+        excess = ndimage.uniform_filter1d(cyclic[1] - cyclic[0], 3)
+        keep = (f >= low) & (f <= min(high, 0.45 * fs))
+        if not keep.any():
+            return None
+        freq = float(f[keep][np.argmax(excess[keep])])
+        near = (f > 0.7 * freq) & (f < 1.3 * freq)
+        share = float(np.clip(power[1][near] - power[0][near], 0.0, None).sum())
+        return freq, min(share, 0.99)
+    except (TypeError, ValueError, AttributeError, IndexError, KeyError):
+        return None
+
+
+def _envelope_line(sim_batch, real_batch, low, high, pad=16):
+    """Order in ``[low, high]`` of the envelope line the recording has and the simulation lacks, or None.
+
+    The Hilbert envelope of every signal (channel 0) is resampled to the
+    angle domain at its nominal constant speed, its Hann-windowed order
+    spectrum zero-padded ``pad`` times, its power divided by the squared
+    envelope mean (level-free, as the ``env_*`` gap features) and averaged
+    per side; the order where the recording's average most exceeds the
+    simulation's, refined by a parabola through the three bins around the
+    peak, is returned.  The difference, not the recording alone, because a
+    bearing defect order often lies within a bin of a shaft harmonic that
+    both sides carry (a local tooth fault modulates the mesh once per
+    revolution).  Averaged over 24 signals of four revolutions, it gave the
+    hidden defect order of the benchmark's bearing tones within 0.003 orders
+    (6 of 6), well inside the 0.25-order bin.  Works without ``fs`` on the
+    recording (``meta['samples_per_rev']``).
+
+    References
+    ----------
+    .. [1] Randall, R. B., Antoni, J. (2011). Rolling element bearing
+       diagnostics: a tutorial. Mechanical Systems and Signal Processing,
+       25(2), 485-520 (envelope analysis).
+    """
+    from ._features import _angle_domain, _channel, input_samples_per_rev, max_revs
+
+    try:
+        spr_in = [input_samples_per_rev(b) for b in (sim_batch, real_batch)]
+        n_revs = min(max_revs(b.n_samples, s) for b, s in zip((sim_batch, real_batch), spr_in))
+        spr = max(32, int(2 ** np.ceil(np.log2(2.5 * high))))  # orders up to 0.4 spr > high
+        if n_revs < 2:
+            return None
+        spectra = []
+        for batch, s in zip((sim_batch, real_batch), spr_in):
+            env = np.abs(signal.hilbert(_channel(batch, 0), axis=-1))
+            ea = _angle_domain(env, s, spr, n_revs)
+            mean = ea.mean(axis=1, keepdims=True) + 1e-300
+            n = ea.shape[1] * pad
+            spec = np.fft.rfft((ea - mean) * np.hanning(ea.shape[1]), n=n, axis=1)
+            spectra.append((np.abs(spec) ** 2 / mean**2).mean(axis=0))
+        orders = np.fft.rfftfreq(n, 1.0 / spr)
+        excess = spectra[1] - spectra[0]
+        idx = np.flatnonzero((orders >= low) & (orders <= high))
+        if idx.size < 3:
+            return None
+        k = int(idx[np.argmax(excess[idx])])
+        if 0 < k < len(orders) - 1:  # the vertex of the parabola through the peak and its neighbours
+            a, b, c = excess[k - 1], excess[k], excess[k + 1]
+            den = a - 2 * b + c
+            shift = 0.5 * (a - c) / den if den < 0 else 0.0
+            return float(np.clip(orders[k] + np.clip(shift, -0.5, 0.5) * (orders[1] - orders[0]), low, high))
+        return float(orders[k])
+    except (ParameterError, TypeError, ValueError, AttributeError, IndexError, KeyError):
+        return None
+
+
 def _impact_ringing(x, theta, angles, weights, resonance_hz, damping, amplitude, fs):
     """Impacts at given shaft angles, each ringing as a damped sinusoid, scaled to an RMS.
 
@@ -375,6 +496,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
     integer_params: tuple = ()
     benchmark_ranges: dict = {}
     frequency_params: tuple = ()
+    measured_params: tuple = ()  # bounded parameters a guess fixes instead of starting them (see the module doc)
     resimulates: bool = False  # an in-model effect: applied by re-simulating the batch
 
     @classmethod
@@ -831,6 +953,9 @@ class BearingTone(Effect):
     }
     frequency_params = ("resonance_hz",)
     log_params = ("amplitude",)
+    # the envelope line gives the defect order within about 0.1 %; a search over the box does not find a
+    # basin that narrow (1 % off, the comb of the impacts sits in other order bands: a quarter of the gap stays)
+    measured_params = ("order",)
     benchmark_ranges = {
         "order": ((3.0, 6.0),) * 3,
         "resonance_hz": ((2000.0, 5000.0),) * 3,
@@ -847,10 +972,24 @@ class BearingTone(Effect):
         self.jitter = jitter
 
     def guess(self, sim_batch, real_batch):
-        """The resonance the impacts excite: where the recording's spectrum most exceeds the simulation's.
+        """Defect order, resonance and amplitude as an engineer reads them off the recording.
 
-        Level-free (both spectra normalised by their total power); ``{}`` when
-        the sampling rates are unknown or differ.
+        * ``order``: the envelope order line the recording has and the
+          simulation lacks (:func:`_envelope_line`), searched from order 2.5
+          (below it sit the shaft modulation's lines) to half an order below
+          the mesh order; found even when it lies within a bin of a shaft
+          harmonic.  It is a measurement (``measured_params``): the
+          calibrator keeps it and fits the rest, because the gap of a
+          bearing tone 1 % off its defect order is still a quarter of the
+          whole (the impacts' comb of order harmonics lands in other bands).
+        * ``resonance_hz``: the centre of the band whose power the
+          recording modulates at that defect order more than the simulation
+          does (:func:`_impact_band`, both sampling rates and speeds known).
+        * ``amplitude``: from the share ``s`` of the recording's power in
+          that excess, ``sqrt(s / (1 - s))`` (the bearing component's RMS
+          relative to the rest).
+
+        Each is left out when the data do not give it; ``{}`` when none.
 
         Parameters
         ----------
@@ -862,10 +1001,28 @@ class BearingTone(Effect):
         Returns
         -------
         dict
-            ``{name: value}`` of the guessed parameter, or ``{}``.
+            ``{name: value}`` of the guessed parameters, or ``{}``.
         """
-        f = _excess_frequency(sim_batch, real_batch, *self.bounds["resonance_hz"])
-        return {} if f is None else {"resonance_hz": f}
+        out = {}
+        try:
+            z1 = float(np.median(_tooth_count(sim_batch, type(self).__name__)))
+        except ParameterError:
+            z1 = None
+        low, high = self.bounds["order"]
+        if z1 is not None and max(low, 2.5) < min(high, z1 - 0.5):
+            order = _envelope_line(sim_batch, real_batch, max(low, 2.5), min(high, z1 - 0.5))
+            if order is not None:
+                out["order"] = order
+        band = None if "order" not in out else _impact_band(sim_batch, real_batch, out["order"],
+                                                             *self.bounds["resonance_hz"])
+        if band is not None:
+            freq, share = band
+            out["resonance_hz"] = freq
+            amp = float(np.sqrt(share / (1.0 - share)))
+            a_low, a_high = self.bounds["amplitude"]
+            if amp > 0:
+                out["amplitude"] = float(np.clip(amp, a_low, a_high))
+        return out
 
     def _apply(self, x, batch, rng):
         name = type(self).__name__

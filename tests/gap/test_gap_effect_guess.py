@@ -226,7 +226,9 @@ def test_resonance_guesses_find_a_strong_resonance(batches):
     # several resonances, or no common sampling rate: no guess
     assert TransmissionPath(frequency=[2000.0, 4000.0], damping=0.05, gain=5.0).guess(sim, real) == {}
     no_fs = dataclasses.replace(real, fs=None, meta=real.meta.assign(samples_per_rev=sim.fs / 30.0))
-    assert TransmissionPath().guess(sim, no_fs) == {} and BearingTone().guess(sim, no_fs) == {}
+    assert TransmissionPath().guess(sim, no_fs) == {}
+    # the bearing's resonance and amplitude need both rates; its defect order is read in orders
+    assert set(BearingTone().guess(sim, no_fs)) <= {"order"}
 
 
 def test_runout_is_left_to_shaft_modulation(batches):
