@@ -242,3 +242,16 @@ def test_runout_is_left_to_shaft_modulation(batches):
     assert g["amplitude_rms"] < 0.03 and g["spacing_rms"] < 0.01  # 0.17 and 0.14 rad without the rule
     pattern = ToothProfileErrors._without_runout(np.cos(2 * np.pi * np.arange(Z1) / Z1) + 0.01 * np.arange(Z1) % 3)
     assert abs(np.fft.rfft(pattern)[1]) < 1e-9
+
+
+def test_speed_ripple_guess_reads_the_ripple_off_the_first_mesh_harmonic(batches):
+    """Phase demodulation of mesh harmonic 1: a 4 % ripple at 20 Hz (four cycles a record) read back."""
+    from gearpipe.gap import SpeedFluctuation
+
+    sim, real_base = batches
+    real = SpeedFluctuation(ripple_amplitude=0.04, ripple_hz=20.0).apply(real_base, random_state=2)
+    g = SpeedFluctuation().guess(sim, real)
+    assert g["ripple_hz"] == pytest.approx(20.0, rel=0.05)
+    assert g["ripple_amplitude"] == pytest.approx(0.04, rel=0.15)
+    no_fs = dataclasses.replace(real, fs=None, meta=real.meta.assign(samples_per_rev=sim.fs / 30.0))
+    assert SpeedFluctuation().guess(sim, no_fs) == {}
