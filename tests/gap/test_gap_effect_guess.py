@@ -255,3 +255,12 @@ def test_speed_ripple_guess_reads_the_ripple_off_the_first_mesh_harmonic(batches
     assert g["ripple_amplitude"] == pytest.approx(0.04, rel=0.15)
     no_fs = dataclasses.replace(real, fs=None, meta=real.meta.assign(samples_per_rev=sim.fs / 30.0))
     assert SpeedFluctuation().guess(sim, no_fs) == {}
+
+
+def test_band_limit_guess_finds_the_roll_off(batches):
+    from gearpipe.gap import SensorBandLimit
+
+    sim, real_base = batches
+    real = SensorBandLimit(cutoff=0.4, clip_level=1.0, bits=16).apply(real_base)
+    assert SensorBandLimit().guess(sim, real)["cutoff"] == pytest.approx(0.4, rel=0.08)
+    assert SensorBandLimit().guess(sim, real_base) == {}  # another seed of the same design: no roll-off
