@@ -47,8 +47,8 @@ demodulating the recording's mesh harmonics: a randomly drawn gear is another
 gear than the recording's, and no RMS makes its sidebands match), and so are
 the bounded values an effect lists in ``measured_params`` (the defect order of
 a :class:`~gearpipe.gap.BearingTone`, read off the recording's envelope
-spectrum within about 0.1 %, where a search over the box ended 1-100 % off and
-left a quarter to three quarters of the gap).
+spectrum within about 0.1 %, where a search over the box ended 2-150 % off and
+left 0.13-0.70 of the gap).
 
 Which parameters are fitted
 ---------------------------

@@ -337,7 +337,8 @@ def _impact_band(sim_batch, real_batch, order, low, high):
     instead where the two sides' mesh resonances differ by their scatter,
     and the log ratio where neither has power (below the mesh frequency); on
     the benchmark's bearing tones this found the resonance within 3 % in 6 of
-    6 cases, the power excess in 4 and the log ratio in 2.  The share is the
+    6 cases (the power excess alone in 6 of 6 at 24 signals a side, but not at
+    12, and the log ratio in 2 of 6).  The share is the
     positive part of the recording's excess of level-free power within 30 %
     of that frequency.  None when either sampling rate or speed is unknown or
     the rates differ.
@@ -396,7 +397,7 @@ def _envelope_line(sim_batch, real_batch, low, high, pad=16):
     bearing defect order often lies within a bin of a shaft harmonic that
     both sides carry (a local tooth fault modulates the mesh once per
     revolution).  Averaged over 24 signals of four revolutions, it gave the
-    hidden defect order of the benchmark's bearing tones within 0.003 orders
+    hidden defect order of the benchmark's bearing tones within 0.005 orders
     (6 of 6), well inside the 0.25-order bin.  Works without ``fs`` on the
     recording (``meta['samples_per_rev']``).
 

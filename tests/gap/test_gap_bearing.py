@@ -6,10 +6,13 @@ must read the order (and the resonance and level) off the recording, the calibra
 order, and the diagnosis with the bearing tone as its candidate must name it; a recording without a bearing
 defect must not be explained by one.
 """
+import dataclasses
+
 import numpy as np
 import pytest
 
 from gearpipe.gap import BearingTone, diagnose_gap
+from gearpipe.gap._effects import _envelope_line
 
 HIDDEN = dict(order=5.04, resonance_hz=4100.0, damping=0.06, amplitude=0.2, jitter=0.01)
 
@@ -26,21 +29,17 @@ def guessed(small_batches, recording):
 
 
 def test_guess_reads_the_defect_order_next_to_a_shaft_harmonic(guessed):
-    # the envelope bin is 1/4 order wide; the line is found to a few thousandths (the simulation's
+    # the envelope bin is 1/4 order wide; the line is found to about 0.01 (the simulation's
     # own shaft harmonic 5, from the tooth fault, is taken away by the difference)
     assert guessed["order"] == pytest.approx(HIDDEN["order"], abs=0.02)
     assert guessed["resonance_hz"] == pytest.approx(HIDDEN["resonance_hz"], rel=0.1)
     assert HIDDEN["amplitude"] / 1.6 < guessed["amplitude"] < HIDDEN["amplitude"] * 1.6
 
 
-def test_no_bearing_line_when_the_recording_has_none(small_batches):
+def test_no_bearing_line_when_the_recording_has_none(small_batches, recording):
     sim, real_base = small_batches
-    with_tone = BearingTone(**HIDDEN).apply(real_base, random_state=5)
-    from gearpipe.gap._effects import _envelope_line
-    from scipy.signal import hilbert  # noqa: F401  (the guess's envelope)
-
-    # the excess the guess peaks on is the tone's: far larger with it than the plain recording's largest
-    assert _envelope_line(sim, with_tone, 2.5, 19.5) == pytest.approx(HIDDEN["order"], abs=0.02)
+    # the excess the guess peaks on is the tone's; another seed of the plain design peaks elsewhere
+    assert _envelope_line(sim, recording, 2.5, 19.5) == pytest.approx(HIDDEN["order"], abs=0.02)
     assert abs(_envelope_line(sim, real_base, 2.5, 19.5) - HIDDEN["order"]) > 0.05
 
 
@@ -63,8 +62,6 @@ def test_a_recording_without_a_bearing_defect_is_not_explained_by_one(small_batc
     sim, real_base = small_batches
     x = np.asarray(real_base.signals, dtype=float)
     rms = np.sqrt(np.mean(x**2, axis=-1, keepdims=True))
-    import dataclasses
-
     real = dataclasses.replace(real_base, signals=(x + 0.3 * x**2 / rms).astype(real_base.signals.dtype))
     d = diagnose_gap(sim, real, effects=[BearingTone()], budget=8, n_boot=20, random_state=3)
     assert d.status in ("unexplained", "no significant gap") and not d.effects, d.headline
