@@ -597,6 +597,9 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
         2 (medium) and 3 (strong), used by :meth:`random_instance`.
     frequency_params : tuple of str, optional
         Parameters given in Hz that must lie below the Nyquist frequency.
+    measured_params : tuple of str, optional
+        Bounded parameters that :meth:`guess` measures: a calibrator keeps a
+        guessed value of them fixed instead of searching from it.
 
     Examples
     --------
