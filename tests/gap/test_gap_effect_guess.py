@@ -226,7 +226,9 @@ def test_resonance_guesses_find_a_strong_resonance(batches):
     # several resonances, or no common sampling rate: no guess
     assert TransmissionPath(frequency=[2000.0, 4000.0], damping=0.05, gain=5.0).guess(sim, real) == {}
     no_fs = dataclasses.replace(real, fs=None, meta=real.meta.assign(samples_per_rev=sim.fs / 30.0))
-    assert TransmissionPath().guess(sim, no_fs) == {} and BearingTone().guess(sim, no_fs) == {}
+    assert TransmissionPath().guess(sim, no_fs) == {}
+    # the bearing's resonance and amplitude need both rates; its defect order is read in orders
+    assert set(BearingTone().guess(sim, no_fs)) <= {"order"}
 
 
 def test_runout_is_left_to_shaft_modulation(batches):
@@ -240,3 +242,25 @@ def test_runout_is_left_to_shaft_modulation(batches):
     assert g["amplitude_rms"] < 0.03 and g["spacing_rms"] < 0.01  # 0.17 and 0.14 rad without the rule
     pattern = ToothProfileErrors._without_runout(np.cos(2 * np.pi * np.arange(Z1) / Z1) + 0.01 * np.arange(Z1) % 3)
     assert abs(np.fft.rfft(pattern)[1]) < 1e-9
+
+
+def test_speed_ripple_guess_reads_the_ripple_off_the_first_mesh_harmonic(batches):
+    """Phase demodulation of mesh harmonic 1: a 4 % ripple at 20 Hz (four cycles a record) read back."""
+    from gearpipe.gap import SpeedFluctuation
+
+    sim, real_base = batches
+    real = SpeedFluctuation(ripple_amplitude=0.04, ripple_hz=20.0).apply(real_base, random_state=2)
+    g = SpeedFluctuation().guess(sim, real)
+    assert g["ripple_hz"] == pytest.approx(20.0, rel=0.05)
+    assert g["ripple_amplitude"] == pytest.approx(0.04, rel=0.15)
+    no_fs = dataclasses.replace(real, fs=None, meta=real.meta.assign(samples_per_rev=sim.fs / 30.0))
+    assert SpeedFluctuation().guess(sim, no_fs) == {}
+
+
+def test_band_limit_guess_finds_the_roll_off(batches):
+    from gearpipe.gap import SensorBandLimit
+
+    sim, real_base = batches
+    real = SensorBandLimit(cutoff=0.4, clip_level=1.0, bits=16).apply(real_base)
+    assert SensorBandLimit().guess(sim, real)["cutoff"] == pytest.approx(0.4, rel=0.08)
+    assert SensorBandLimit().guess(sim, real_base) == {}  # another seed of the same design: no roll-off
