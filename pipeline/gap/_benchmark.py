@@ -430,8 +430,9 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
         raise ParameterError(f"Unknown control cases {unknown}; choose from {list(CONTROL_CASES) + list(IN_MODEL_CASES)}.")
     cfg = default_config()
     cfg.update(BENCHMARK_CONFIG if config is None else config)
-    n_groups = ((1 + (len(cfg["severities"]) - 1) * len(cfg["fault_types"])) * len(cfg["speeds"])
-                * len(cfg["loads"]))
+    levels = cfg["severities"]  # one list, or one list per fault type (the same number of levels)
+    n_levels = len(next(iter(levels.values()))) if isinstance(levels, dict) else len(levels)
+    n_groups = (1 + (n_levels - 1) * len(cfg["fault_types"])) * len(cfg["speeds"]) * len(cfg["loads"])
     sizes = [ensure_int("sizes", n, minimum=8) for n in sizes]
     bad = [n for n in sizes if n % n_groups]
     if bad:

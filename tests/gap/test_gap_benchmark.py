@@ -92,6 +92,11 @@ def test_null_control_answers_no_significant_gap():
         control_benchmark(sizes=(13,), cases=("null",))
     with pytest.raises(ParameterError, match="Unknown control"):
         control_benchmark(cases=("nothing",))
+    # severities given per fault type: 3 levels of 2 fault types at one condition are 5 groups, not 3
+    per_type = {"fault_types": ["crack", "chip"], "severities": {"crack": [0.0, 0.5, 0.8], "chip": [0.0, 0.1, 0.2]},
+                "speeds": [30.0], "loads": [30.0]}
+    with pytest.raises(ParameterError, match="multiples of the 5"):
+        control_benchmark(sizes=(12,), cases=("null",), config=per_type)
 
 
 def test_in_model_cases_are_not_counted_as_false_namings():
