@@ -182,4 +182,4 @@ def _check_output(line, stdout, stderr, work):
     if " train " in line:
         assert "models:/gear-severity@current" in stdout
     if " predict " in line:
-        assert "p_0" in stdout and "windows per severity" in stdout
+        assert "p_0" in stdout and "windows per severity" in stdout and "the recording as a whole" in stdout

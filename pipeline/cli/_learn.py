@@ -461,6 +461,13 @@ def run_predict(args):
     print(out.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     counts = out[label].value_counts().sort_index()
     print(f"windows per {label}: " + ", ".join(f"{k}: {v}" for k, v in counts.items()))
+    # one verdict for the measurement, as a monitoring report gives it: the class of most windows
+    verdict = counts.idxmax()
+    line = f"the recording as a whole: {label} {verdict} ({counts.max()} of {len(out)} windows"
+    if args.proba:
+        mean = out[[f"p_{c}" for c in proba.columns]].mean()
+        line += f"; mean probability {mean[f'p_{verdict}']:.2f}"
+    print(line + ")")
     if args.out:
         write_table(out, args.out, overwrite=True)
     return 0

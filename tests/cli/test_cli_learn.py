@@ -108,6 +108,7 @@ def test_predict_recording(work, trained, tmp_path, capsys):
     assert code == 0
     out = capsys.readouterr().out
     assert "windows per severity: 1: 3" in out
+    assert "the recording as a whole: severity 1 (3 of 3 windows)" in out
 
 
 def test_failed_run_ends_failed(work, monkeypatch):

@@ -41,8 +41,9 @@ def test_a_run_up_is_cut_in_revolutions_of_its_own_speed(logged, tmp_path, capsy
     pd.DataFrame({"acc": rec.signals[i], "speed": rec.speed[i]}).to_csv(path, index=False)
     code = main(["predict", str(path), "--model-uri", "models:/runup@current", "--column", "acc",
                  "--speed-column", "speed", "--fs", str(rec.fs), "--load", "30", "--tracking-uri", uri,
-                 "--out", str(tmp_path / "pred.csv")])
+                 "--proba", "--out", str(tmp_path / "pred.csv")])
     assert code == 0
+    assert "the recording as a whole: severity 1 (" in capsys.readouterr().out  # one verdict for the run-up
     out = pd.read_csv(tmp_path / "pred.csv")
     # as many windows as the angle windows of the recording's own speed profile give
     expected = angle_windows(rec.subset([i]), DEFAULT_FEATURES["window_revs"],
