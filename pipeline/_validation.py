@@ -17,6 +17,7 @@ __all__ = [
     "OutputError",
     "as_signal",
     "check_option",
+    "check_keys",
     "validate_type",
     "ensure_int",
     "check_range",
@@ -58,6 +59,16 @@ def check_option(name, value, allowed):
             f"but got {value!r} instead.{_suggest(value, allowed)}"
         )
     return value
+
+
+def check_keys(name, spec, allowed):
+    """Raise ParameterError unless ``spec`` is a dict whose keys are all in ``allowed`` (a misspelt option never passes)."""
+    if not isinstance(spec, dict):
+        raise ParameterError(f"{name!r} must be None or a dict with keys {list(allowed)}, got {spec!r}.")
+    unknown = sorted(set(spec) - set(allowed))
+    if unknown:
+        raise ParameterError(f"Unknown {name!r} key(s) {unknown}; allowed are {list(allowed)}.")
+    return spec
 
 
 def validate_type(name, value, types, type_name=None):

@@ -13,7 +13,7 @@ so faults and corrections combine.
 """
 from __future__ import annotations
 
-from .._validation import ParameterError, check_option, check_range
+from .._validation import ParameterError, check_keys, check_option, check_range
 from ._faults import TipRelief
 
 __all__ = ["validate_corrections", "correction_classes", "correction_units"]
@@ -25,11 +25,7 @@ def validate_corrections(spec, pair, relief=None):
     """Check a ``corrections`` configuration against ``pair``; return a normalised copy (or None)."""
     if spec is None:
         return None
-    if not isinstance(spec, dict):
-        raise ParameterError(f"'corrections' must be null or a dict with keys {list(_KEYS)}, got {spec!r}.")
-    unknown = sorted(set(spec) - set(_KEYS))
-    if unknown:
-        raise ParameterError(f"Unknown 'corrections' key(s) {unknown}; allowed are {list(_KEYS)}.")
+    check_keys("corrections", spec, _KEYS)
     if relief:
         raise ParameterError("'relief' and 'corrections' both set a tip relief; give one of them.")
     out = {"amounts_um": [float(a) for a in spec.get("amounts_um", [])],

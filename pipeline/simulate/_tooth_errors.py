@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import ParameterError, check_option, check_range, ensure_int
+from .._validation import ParameterError, check_keys, check_option, check_range, ensure_int
 
 __all__ = ["ToothErrors", "TOOTH_ERROR_KEYS"]
 
@@ -97,11 +97,7 @@ class ToothErrors:
         """
         if spec is None:
             return None
-        if not isinstance(spec, dict):
-            raise ParameterError(f"'tooth_errors' must be None or a dict of {list(TOOTH_ERROR_KEYS)}, got {spec!r}.")
-        unknown = sorted(set(spec) - set(TOOTH_ERROR_KEYS))
-        if unknown:
-            raise ParameterError(f"Unknown 'tooth_errors' key(s) {unknown}; allowed are {list(TOOTH_ERROR_KEYS)}.")
+        check_keys("tooth_errors", spec, TOOTH_ERROR_KEYS)
         rms = {kind: check_range(f"tooth_errors.{kind}_rms_um", spec.get(f"{kind}_rms_um", 0.0), 0, _MAX_UM,
                                  unit="um") for kind in ("pitch", "profile")}
         seed = ensure_int("tooth_errors.seed", spec.get("seed", 0), minimum=0)
