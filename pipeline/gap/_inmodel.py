@@ -28,6 +28,7 @@ second in-model effect re-simulates with both changes.
 """
 from __future__ import annotations
 
+import abc
 import copy
 import dataclasses
 
@@ -145,8 +146,9 @@ class InModelEffect(Effect):
     resimulates = True
     search_rows = 16
 
-    def _changes(self, config):  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def _changes(self, config):
+        """The configuration keys to set, given the batch's configuration."""
 
     def changed(self, config):
         """Whether the effect changes ``config`` (False: the batch is returned as it is).

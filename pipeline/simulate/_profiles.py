@@ -6,6 +6,7 @@ acceleration enter the dynamics exactly.
 """
 from __future__ import annotations
 
+import abc
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -15,7 +16,7 @@ from .._validation import ParameterError, as_signal, check_finite_scalar
 __all__ = ["Constant", "Ramp", "SineRipple", "Tabulated", "profile_from_dict"]
 
 
-class _Profile:
+class _Profile(abc.ABC):
     """What every profile does; a profile's own methods take these docstrings."""
 
     kind = ""
@@ -27,6 +28,7 @@ class _Profile:
             if callable(method) and not method.__doc__ and base is not None and base.__doc__:
                 method.__doc__ = base.__doc__
 
+    @abc.abstractmethod
     def value(self, t):
         """Value at times ``t``.
 
@@ -40,8 +42,8 @@ class _Profile:
         ndarray of the shape of ``t``
             Speed in Hz or load in N m.
         """
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def integral(self, t):
         """Time integral from 0 to ``t`` (for a speed, the shaft angle in revolutions).
 
@@ -55,8 +57,8 @@ class _Profile:
         ndarray of the shape of ``t``
             Integral of the value over [0, t].
         """
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def derivative(self, t):
         """Time derivative at ``t`` (for a speed, the angular acceleration in Hz/s).
 
@@ -70,8 +72,8 @@ class _Profile:
         ndarray of the shape of ``t``
             Rate of change of the value per second.
         """
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def scaled(self, factor):
         """The same profile with its values multiplied by ``factor``.
 
@@ -85,8 +87,8 @@ class _Profile:
         profile
             A new profile of the same kind.
         """
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def label(self):
         """A short text naming the profile, used in condition names (``'30'``, ``'ramp20-40'``).
 
@@ -95,7 +97,6 @@ class _Profile:
         str
             The label.
         """
-        raise NotImplementedError
 
     def to_dict(self):
         """The profile as ``{'kind': ..., **parameters}`` (the input of :func:`profile_from_dict`).
