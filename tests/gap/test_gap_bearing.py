@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gearpipe.gap import BearingTone, diagnose_gap
-from gearpipe.gap._effects import _envelope_line
+from gearpipe.gap._guesses import _envelope_line
 
 HIDDEN = dict(order=5.04, resonance_hz=4100.0, damping=0.06, amplitude=0.2, jitter=0.01)
 
