@@ -12,7 +12,6 @@ raw signals (:func:`features_from_settings`).
 """
 from __future__ import annotations
 
-import inspect
 import warnings
 
 import numpy as np
@@ -204,7 +203,7 @@ def _decompose_input(signals, revs, spr, z, which):
 def feature_table(batch, *, features="paper", method="emd", n_components=4, random_state=0, window=None,
                   hop=None, window_revs=None, hop_revs=None, samples_per_rev=512, speed_source="auto",
                   gear_teeth=None, harmonics=None, decompose_input="signal", channel=None, n_jobs=1, client=None,
-                  progress=True, decompose_options=None, raw_statistics=False, _signal_offset=None):
+                  progress=True, decompose_options=None, raw_statistics=False):
     """Cut a dataset into windows and compute a feature table.
 
     Parameters
@@ -247,9 +246,6 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         Also the seven raw statistics of each window (columns
         :data:`gearpipe.models.RAW_STAT_COLUMNS`, for the plain baseline); not
         feature columns.
-    _signal_offset : int or None, default=None
-        Internal (streamed extraction): the index of this part's first window
-        in the whole table, so that each window keeps its own random stream.
 
     Returns
     -------
@@ -272,14 +268,20 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
     windows (``benchmarks/features_memory.py``). The table equals the one of
     a single pass: every window's seed follows its position in the whole table.
     """
+    kwargs = {k: v for k, v in locals().items() if k != "batch"}
+    parts = _stream_parts(batch, window, hop, window_revs, hop_revs)
+    if len(parts) > 1:
+        return _streamed(batch, parts, kwargs)
+    return _table_part(batch, 0, **kwargs)
+
+
+def _table_part(batch, signal_offset, *, features, method, n_components, random_state, window, hop, window_revs,
+                hop_revs, samples_per_rev, speed_source, gear_teeth, harmonics, decompose_input, channel, n_jobs,
+                client, progress, decompose_options, raw_statistics):
+    """:func:`feature_table` of one part; ``signal_offset`` is the index of its first window in the whole table,
+    so that every window keeps its own random stream."""
     from ..io import window_batch
     from ..order import angle_windows
-
-    if _signal_offset is None:
-        parts = _stream_parts(batch, window, hop, window_revs, hop_revs)
-        if len(parts) > 1:
-            return _streamed(batch, parts, {k: v for k, v in locals().items() if k in _TABLE_ARGS})
-        _signal_offset = 0
 
     check_option("features", features, FEATURE_FAMILIES)
     check_option("decompose_input", decompose_input, DECOMPOSE_INPUTS)
@@ -318,7 +320,7 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
         x = _decompose_input(sig, revs, spr, z, decompose_input) if angle else sig
         paper = extract_features(x.astype(np.float64), method=method, n_components=n_components,
                                  random_state=random_state, n_jobs=n_jobs, client=client, progress=progress,
-                                 decompose_options=decompose_options, signal_offset=_signal_offset)
+                                 decompose_options=decompose_options, signal_offset=signal_offset)
         parts.append(paper)
     if features != "paper":
         parts.append(_indicator_frame(sig, revs, spr, z, harmonics, features))
@@ -338,10 +340,6 @@ def feature_table(batch, *, features="paper", method="emd", n_components=4, rand
     if features in ("paper", "all", "scale_free"):
         table.attrs["features"]["random_state_entropy"] = paper.attrs["features"]["random_state_entropy"]
     return table
-
-
-#: The keywords a streamed part passes on (all of feature_table's, read from its signature).
-_TABLE_ARGS = tuple(inspect.signature(feature_table).parameters)[1:-1]
 
 
 def _stream_parts(batch, window, hop, window_revs, hop_revs):
@@ -371,7 +369,7 @@ def _streamed(batch, parts, kwargs):
     with progress_bar(show, total=batch.n_signals, unit="signal", desc=f"features ({len(parts)} parts)",
                       dynamic_ncols=True) as bar:
         for a, b in parts:
-            tables.append(feature_table(batch.subset(np.arange(a, b)), _signal_offset=offset, **kwargs))
+            tables.append(_table_part(batch.subset(np.arange(a, b)), offset, **kwargs))
             offset += len(tables[-1])
             release_pages(batch.signals)
             bar.update(b - a)
