@@ -29,6 +29,10 @@ For the simulated sets, the ceiling: within each condition, train on one
 repetition and test on the other (whole recordings; what the classes allow
 where no condition changes).
 
+Every task is scored per window and per recording (one verdict per
+recording, the class of most of its windows, as ``gearpipe predict``
+reports a measurement).
+
 At every test condition one healthy recording is set aside as the healthy
 reference (the 'reference' correction reads it; deployment at a new
 condition starts with healthy data) and no configuration is scored on it.
@@ -192,19 +196,19 @@ def run_set(name, table, default, *, label="label", seed=0):
                 try:
                     res = score_task(table, train, test, factory, label=label, reference=ref,
                                      fit_params=severity_fit_params)
-                    acc = res["accuracy"]
+                    acc, by_recording = res["accuracy"], res["recording_accuracy"]
                 except Exception as err:  # a configuration that cannot run on a task is reported, not hidden
-                    acc = np.nan
+                    acc = by_recording = np.nan
                     print(f"  {task} / {cname}: {type(err).__name__}: {str(err)[:160]}")
             rows.append({"set": name, "task": task, "config": cname, "accuracy": acc,
-                         "seconds": time.perf_counter() - t0})
+                         "recording_accuracy": by_recording, "seconds": time.perf_counter() - t0})
         print(f"  {name}: {task} done")
     return pd.DataFrame(rows)
 
 
-def summarise(df):
+def summarise(df, measure="accuracy"):
     df = df.assign(kind=df["task"].str.split(":").str[0])
-    g = df.groupby(["set", "kind", "config"])["accuracy"]
+    g = df.groupby(["set", "kind", "config"])[measure]
     summary = pd.DataFrame({"mean": g.mean(), "min": g.min(), "n": g.size()}).reset_index()
     return summary
 
@@ -257,6 +261,11 @@ def main(argv=None):
     print(wide.round(3).to_string())
     print("\nWorst task per kind\n")
     print(worst.round(3).to_string())
+    # what predict reports for a measurement: one verdict per recording, the class of most of its windows
+    by_recording = summarise(df, "recording_accuracy").pivot_table(index="config", columns=["set", "kind"],
+                                                                   values="mean")
+    print("\nOne verdict per recording (the class of most windows): mean accuracy per task kind\n")
+    print(by_recording.round(3).to_string())
     per_task = df.pivot_table(index=["set", "task"], columns="config", values="accuracy")
     beat = (per_task["default"] > per_task["baseline: logreg on 7 raw statistics"])
     print(f"\nthe default beats the baseline on {int(beat.sum())} of {len(beat)} tasks"

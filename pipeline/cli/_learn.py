@@ -386,6 +386,7 @@ def add_predict(sub):
 
 def run_predict(args):
     from .._validation import check_range
+    from ..evaluate import recording_verdicts
     from ..features import features_from_settings
     from ..io import read_signal, write_table
     from ..io._tables import check_table_target
@@ -462,8 +463,9 @@ def run_predict(args):
     counts = out[label].value_counts().sort_index()
     print(f"windows per {label}: " + ", ".join(f"{k}: {v}" for k, v in counts.items()))
     # one verdict for the measurement, as a monitoring report gives it: the class of most windows
-    verdict = counts.idxmax()
-    line = f"the recording as a whole: {label} {verdict} ({counts.max()} of {len(out)} windows"
+    whole = recording_verdicts(out[label].to_numpy(), np.zeros(len(out), int)).iloc[0]
+    verdict = whole["verdict"]
+    line = f"the recording as a whole: {label} {verdict} ({whole['n_votes']} of {len(out)} windows"
     if args.proba:
         mean = out[[f"p_{c}" for c in proba.columns]].mean()
         line += f"; mean probability {mean[f'p_{verdict}']:.2f}"

@@ -2,7 +2,7 @@
 
 :func:`evaluate_predictions` gives accuracy, macro F1, the confusion matrix
 and the accuracy per condition; :func:`plot_confusion_matrix` draws the
-matrix. The protocols hold out whole conditions or a whole domain and check
+matrix; :func:`recording_verdicts` gives one verdict per recording. The protocols hold out whole conditions or a whole domain and check
 that no recording has windows on both sides:
 :func:`leave_one_condition_out_eval`, :func:`train_test_by_condition` and
 :func:`sim_to_real_eval`; :func:`cross_validate_by_recording` forms folds of
@@ -10,7 +10,7 @@ whole recordings and says when a fold cannot test a class. Few-shot transfer cur
 :mod:`gearpipe.transfer`. The cross-condition suite (:func:`condition_tasks`,
 :func:`score_task`) sets healthy reference recordings aside at each test condition.
 """
-from ._metrics import evaluate_predictions, plot_confusion_matrix
+from ._metrics import evaluate_predictions, plot_confusion_matrix, recording_verdicts
 from ._protocols import (
     cross_validate_by_recording,
     leave_one_condition_out_eval,
@@ -21,6 +21,7 @@ from ._suite import condition_parts, condition_tasks, reference_mask, score_task
 
 __all__ = [
     "evaluate_predictions",
+    "recording_verdicts",
     "plot_confusion_matrix",
     "leave_one_condition_out_eval",
     "train_test_by_condition",

@@ -1,4 +1,4 @@
-"""Metrics of a severity classifier: accuracy, macro F1, confusion matrix, accuracy per condition."""
+"""Metrics of a severity classifier: accuracy, macro F1, confusion matrix, accuracy per condition, verdicts per recording."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,7 +6,7 @@ import pandas as pd
 
 from .._validation import ParameterError
 
-__all__ = ["evaluate_predictions", "plot_confusion_matrix"]
+__all__ = ["evaluate_predictions", "plot_confusion_matrix", "recording_verdicts"]
 
 
 def _as_1d(values, name):
@@ -17,6 +17,39 @@ def _as_1d(values, name):
     if arr.ndim != 1:
         raise ParameterError(f"{name!r} must be 1-D (one value per sample), got shape {arr.shape}.")
     return arr
+
+
+def recording_verdicts(y_pred, recording_ids):
+    """One verdict per recording: the class of most of its windows.
+
+    A monitoring report gives one state per measurement; ``gearpipe predict``
+    prints the same verdict for the recording it reads.
+
+    Parameters
+    ----------
+    y_pred : array_like of shape (n_windows,)
+        Predicted class of every window.
+    recording_ids : array_like of shape (n_windows,)
+        The recording each window was cut from.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by recording: ``verdict`` (on a tie the smallest class),
+        ``n_windows`` and ``n_votes`` (windows of the verdict's class).
+
+    Raises
+    ------
+    ParameterError
+        If the two are not 1-D of one length, or empty.
+    """
+    y_pred, ids = _as_1d(y_pred, "y_pred"), _as_1d(recording_ids, "recording_ids")
+    if y_pred.shape != ids.shape or y_pred.size == 0:
+        raise ParameterError(f"recording_verdicts: one recording per window is needed, got {y_pred.size} "
+                             f"predictions and {ids.size} recording ids.")
+    counts = pd.crosstab(pd.Series(ids, name="recording"), pd.Series(y_pred, name="verdict"))  # columns sorted
+    return pd.DataFrame({"verdict": counts.idxmax(axis=1), "n_windows": counts.sum(axis=1),
+                         "n_votes": counts.max(axis=1)})
 
 
 def _macro_f1(y_true, y_pred, labels):

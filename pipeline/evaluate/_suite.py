@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from .._validation import ParameterError
-from ._metrics import evaluate_predictions
+from ._metrics import evaluate_predictions, recording_verdicts
 from ._protocols import _new_model
 
 __all__ = ["condition_parts", "reference_mask", "score_task", "condition_tasks"]
@@ -111,7 +111,10 @@ def score_task(table, train_rows, test_rows, make_pipeline, *, label="severity",
     Returns
     -------
     dict
-        ``accuracy``, ``macro_f1``, ``n_train``, ``n_test`` (scored rows).
+        ``accuracy`` and ``macro_f1`` of the windows; ``recording_accuracy``,
+        the share of scored recordings whose verdict (:func:`recording_verdicts`,
+        the class of most windows) is right; ``n_train``, ``n_test`` (scored
+        rows), ``n_test_recordings``.
 
     Raises
     ------
@@ -133,9 +136,15 @@ def score_task(table, train_rows, test_rows, make_pipeline, *, label="severity",
     # the reference rows ride along so that the correction sees them; only the others are scored
     pred = np.asarray(model.predict(table[test_rows]))
     keep = scored[test_rows]
-    res = evaluate_predictions(table.loc[scored, label].to_numpy(), pred[keep])
-    return {"accuracy": res["accuracy"], "macro_f1": res["macro_f1"], "n_train": int(train_rows.sum()),
-            "n_test": int(scored.sum())}
+    truth = table.loc[scored, label].to_numpy()
+    res = evaluate_predictions(truth, pred[keep])
+    # one verdict per recording, as predict gives it (a recording's windows share its class)
+    ids = table.loc[scored, "recording_id"].to_numpy()
+    verdicts = recording_verdicts(pred[keep], ids)
+    truth_of = pd.Series(truth, index=ids).groupby(level=0).first()
+    by_recording = float(np.mean(verdicts["verdict"].to_numpy() == truth_of.loc[verdicts.index].to_numpy()))
+    return {"accuracy": res["accuracy"], "macro_f1": res["macro_f1"], "recording_accuracy": by_recording,
+            "n_train": int(train_rows.sum()), "n_test": int(scored.sum()), "n_test_recordings": len(verdicts)}
 
 
 def condition_tasks(table, *, speed=True, load=True, single_from=(), column="condition"):
