@@ -331,14 +331,19 @@ CONTROL_CASES = {
 }
 #: Hidden in-mesh differences that an in-model candidate represents: case -> (description, the effect to name).
 IN_MODEL_CASES = {
-    "tip_relief": ("the simulator's linear tip relief, 10 um over 3 mm, on both gears", "MeshTipRelief"),
+    "tip_relief": ("the simulator's linear tip relief, 10 um over 3 mm, on both gears (far above the static "
+                   "mesh deflection: the amount is not identifiable, the length out of load is)", "MeshTipRelief"),
     "model_6dof": ("the 6-DOF model (bearing sensor) against a 1-DOF simulation", "DynamicModel"),
     "tooth_errors": ("per-tooth pitch errors of 5 um RMS on both wheels (the candidate's pattern, seed 0)",
                      "MeshToothErrors"),
+    "tip_relief_small": ("a linear tip relief of 2 um over 3 mm on both gears, of the order of the static mesh "
+                         "deflection (1.39 um at 30 N m) as designers choose it: amount and length identifiable",
+                         "MeshTipRelief"),
 }
-#: What the in-model cases hide, as the named effect's parameters should give it back.
+#: What the in-model cases hide, as the named effect's parameters should give it back (the relief cases'
+#: 'recordings' are simulated with these values).
 IN_MODEL_TRUTH = {"tip_relief": {"amount_um": 10.0, "length_mm": 3.0}, "model_6dof": {"model_index": 3},
-                  "tooth_errors": {"pitch_rms_um": 5.0}}
+                  "tooth_errors": {"pitch_rms_um": 5.0}, "tip_relief_small": {"amount_um": 2.0, "length_mm": 3.0}}
 #: Signals a side of the controls (the issue's sizes).
 CONTROL_SIZES = (36, 72, 144)
 #: The issue's target for the controls: at most this share names an effect, at every size.
@@ -355,8 +360,10 @@ def _control_recording(case, real_base, cfg, seed):
 
     if case == "null":
         return real_base
-    if case == "tip_relief":
-        return generate_batch(dict(cfg, seed=seed + 1, relief={"amount": 10e-6, "length": 3e-3}), progress=False)
+    if _is_relief(case):
+        truth = IN_MODEL_TRUTH[case]
+        relief = {"amount": truth["amount_um"] * 1e-6, "length": truth["length_mm"] * 1e-3}
+        return generate_batch(dict(cfg, seed=seed + 1, relief=relief), progress=False)
     if case == "model_6dof":
         return generate_batch(dict(cfg, seed=seed + 1, model="6dof"), progress=False)
     if case == "tooth_errors":
@@ -414,9 +421,16 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
         ``verdict``, ``named`` (an effect was named: a false naming),
         ``no_gap`` (the answer was 'no significant gap'), ``pvalue_baseline``,
         ``auc_baseline``, ``best`` and ``best_low`` (the top-ranked candidate
-        and the lower end of its shrinkage interval), ``expected`` (the
+        and the lower end of its shrinkage interval), ``best_refused`` (the
+        tests of the decision rule the top-ranked candidate failed, in words:
+        the MMD lower end, a new gap, the domain AUC's agreement; '' when
+        named or not calibrated), ``expected`` (the
         in-model effect an in-model case should name, '' for a control),
-        ``correct`` (an in-model case named it first), ``param_error`` (its
+        ``correct`` (an in-model case named it first), ``expected_low`` and
+        ``expected_errors`` (that effect's lower end and the signed relative
+        errors of its fitted parameters against :data:`IN_MODEL_TRUTH`, named
+        or not; for a relief ``length_mm`` and ``out_of_load``, the length
+        r (1 - delta/S)), ``param_error`` (the named one's
         largest relative parameter error against :data:`IN_MODEL_TRUTH`),
         ``ridge_error`` (tip relief: the relative error of the length out of
         load r (1 - delta/S), what the vibration sees along the ridge),
@@ -451,31 +465,74 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
     return pd.DataFrame(_run_cases(_run_control, specs, n_jobs, progress, client))
 
 
-def _in_model_error(case, named, sim):
-    """Largest relative error of the named in-model effect's parameters against :data:`IN_MODEL_TRUTH`."""
+def _is_relief(case):
+    """Whether ``case`` is an in-model case with a hidden tip relief (its truth an amount and a length)."""
+    return case in IN_MODEL_CASES and IN_MODEL_CASES[case][1] == "MeshTipRelief"
+
+
+def _in_model_errors(case, params, sim):
+    """Signed relative errors of an in-model fit's parameters against :data:`IN_MODEL_TRUTH` (the model: 0 or 1).
+
+    ``params``: the fitted effect's parameters; the relief's length fraction is turned into ``length_mm``.
+    """
     from ._inmodel import _active_half
 
-    truth, p = IN_MODEL_TRUTH[case], named["params"]
-    if case == "tip_relief":
-        length_mm = p["length_fraction"] * _active_half(sim.info["generator"]) * 1e3
-        return max(abs(p["amount_um"] / truth["amount_um"] - 1), abs(length_mm / truth["length_mm"] - 1))
+    truth = IN_MODEL_TRUTH[case]
+    if _is_relief(case):
+        length_mm = params["length_fraction"] * _active_half(sim.info["generator"]) * 1e3
+        return {"amount_um": params["amount_um"] / truth["amount_um"] - 1,
+                "length_mm": length_mm / truth["length_mm"] - 1}
     if case == "tooth_errors":
-        return abs(p["pitch_rms_um"] / truth["pitch_rms_um"] - 1)
-    return float(p["model_index"] != truth["model_index"])
+        return {"pitch_rms_um": params["pitch_rms_um"] / truth["pitch_rms_um"] - 1}
+    return {"model_index": float(params["model_index"] != truth["model_index"])}
+
+
+def _in_model_error(case, named, sim):
+    """Largest relative error of the named in-model effect's parameters against :data:`IN_MODEL_TRUTH`."""
+    return max(abs(v) for v in _in_model_errors(case, named["params"], sim).values())
+
+
+def _out_of_load_error(case, params, sim):
+    """Signed relative error of a relief fit's length out of load r (1 - delta/S) (NaN where it has none)."""
+    from ._inmodel import _active_half, _effective_length, _static_deflection
+
+    if not _is_relief(case):
+        return np.nan
+    gen, truth = sim.info["generator"], IN_MODEL_TRUTH[case]
+    delta = _static_deflection(gen, sim.meta)
+    if delta is None or min(params["amount_um"], truth["amount_um"]) * 1e-6 <= delta:
+        return np.nan
+    fitted = _effective_length(params["length_fraction"] * _active_half(gen), params["amount_um"], delta)
+    return fitted / _effective_length(truth["length_mm"] * 1e-3, truth["amount_um"], delta) - 1
 
 
 def _in_model_ridge_error(case, named, sim):
     """Relative error of the tip relief's length out of load r (1 - delta/S) (NaN where it has none)."""
-    from ._inmodel import _active_half, _effective_length, _static_deflection
+    return abs(_out_of_load_error(case, named["params"], sim))
 
-    if case != "tip_relief":
-        return np.nan
-    gen, p, truth = sim.info["generator"], named["params"], IN_MODEL_TRUTH[case]
-    delta = _static_deflection(gen, sim.meta)
-    if delta is None or p["amount_um"] * 1e-6 <= delta:
-        return np.nan
-    fitted = _effective_length(p["length_fraction"] * _active_half(gen), p["amount_um"], delta)
-    return abs(fitted / _effective_length(truth["length_mm"] * 1e-3, truth["amount_um"], delta) - 1)
+
+def _rounded(errors):
+    """Finite errors to 4 decimals (a readable table cell); NaN ones left out."""
+    return {k: round(float(v), 4) for k, v in errors.items() if np.isfinite(v)}
+
+
+def _refusal(ranking, min_shrinkage):
+    """The tests of the decision rule the top-ranked candidate failed, in words ('' when it passed or none ran).
+
+    The three of :func:`~gearpipe.gap.rank_effects`' ``significant``: the lower end of the MMD shrinkage above
+    ``min_shrinkage``, no new gap, the domain AUC agreeing (:func:`~gearpipe.gap.auc_agrees`).
+    """
+    if not len(ranking) or bool(ranking.iloc[0]["significant"]):
+        return ""
+    top, out = ranking.iloc[0], []
+    if not (np.isfinite(top["shrinkage_low"]) and top["shrinkage_low"] > min_shrinkage):
+        out.append(f"MMD lower end {top['shrinkage_low']:.2f} <= {min_shrinkage:g}")
+    if len(top["new_gaps"]):
+        out.append(f"opens new gaps in {list(top['new_gaps'])}")
+    if not bool(top["auc_agrees"]):
+        out.append(f"the domain AUC disagrees ({top['auc_before']:.3f} -> {top['auc_after']:.3f}: "
+                   f"{top['shrinkage_auc']:.0%} of its excess over 0.5 removed)")
+    return "; ".join(out)
 
 
 def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None):
@@ -488,7 +545,12 @@ def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None
     top = d.ranking.iloc[0] if len(d.ranking) else None
     expected = IN_MODEL_CASES[case][1] if case in IN_MODEL_CASES else ""
     correct = bool(expected) and bool(d.effects) and d.effects[0]["name"] == expected
+    own = d.ranking[d.ranking["effect"] == expected] if expected else d.ranking.iloc[:0]
+    own = own.iloc[0] if len(own) and np.isfinite(own.iloc[0]["shrinkage"]) else None
     return {
+        "expected_low": np.nan if own is None else float(own["shrinkage_low"]),
+        "expected_errors": {} if own is None else _rounded(dict(
+            _in_model_errors(case, own["params"], sim), out_of_load=_out_of_load_error(case, own["params"], sim))),
         "expected": expected, "correct": correct,
         "param_error": _in_model_error(case, d.effects[0], sim) if correct else np.nan,
         "ridge_error": _in_model_ridge_error(case, d.effects[0], sim) if correct else np.nan,
@@ -500,6 +562,7 @@ def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None
         "auc_baseline": float(d.measures.loc["auc", "baseline"]),
         "best": "" if top is None else str(top["effect"]),
         "best_low": np.nan if top is None else float(top["shrinkage_low"]),
+        "best_refused": _refusal(d.ranking, d.settings["min_shrinkage"]),
         "seconds": time.perf_counter() - t0,
     }
 
@@ -531,7 +594,8 @@ def summarise_controls(controls):
 def format_controls(controls):
     """The controls as plain text: per diagnosis, then the false-named rate per size."""
     cols = ["case", "n_side", "seed", "status", "verdict", "pvalue_baseline", "auc_baseline", "best", "best_low"]
-    cols += [c for c in ("correct", "param_error", "ridge_error", "unidentified") if c in controls.columns]
+    cols += [c for c in ("best_refused", "correct", "expected_low", "expected_errors", "param_error", "ridge_error",
+                         "unidentified") if c in controls.columns]
     return "\n".join([controls[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"), "",
                       f"false-named rate per size (target <= {FALSE_NAMED_TARGET:g} at every size):",
                       summarise_controls(controls).to_string(float_format=lambda v: f"{v:.3f}")])

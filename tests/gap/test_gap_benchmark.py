@@ -6,6 +6,7 @@ cases here are ones it gets right at this size: a regression in the calibration,
 the verdict or the leave-one-out logic turns them wrong.
 """
 import mlflow
+import numpy as np
 import pytest
 
 from gearpipe._validation import ParameterError
@@ -111,3 +112,73 @@ def test_in_model_cases_are_not_counted_as_false_namings():
     assert summarise_controls(rows).loc[36, "false_named_rate"] == 0.0
     rows.loc[1, "named"] = True
     assert summarise_controls(rows).loc[36, "false_named_rate"] == 0.5
+
+
+@pytest.fixture(scope="module")
+def tiny_grid():
+    """The benchmark grid with one repetition (2 signals): cheap to simulate."""
+    from gearpipe.gap._benchmark import BENCHMARK_CONFIG
+    from gearpipe.simulate import default_config
+
+    cfg = default_config()
+    cfg.update(dict(BENCHMARK_CONFIG, repetitions=1))
+    return cfg
+
+
+def test_relief_cases_simulate_their_truth(tiny_grid):
+    """Both relief cases' 'recordings' are simulated with the relief of IN_MODEL_TRUTH, and differ."""
+    from gearpipe.gap._benchmark import IN_MODEL_CASES, IN_MODEL_TRUTH, _control_recording
+    from gearpipe.simulate import generate_batch
+
+    base = generate_batch(dict(tiny_grid, seed=1), progress=False)
+    out = {}
+    for case in ("tip_relief", "tip_relief_small"):
+        assert IN_MODEL_CASES[case][1] == "MeshTipRelief"
+        out[case] = _control_recording(case, base, tiny_grid, 0)
+        relief = out[case].info["generator"]["relief"]
+        assert relief["amount"] == pytest.approx(IN_MODEL_TRUTH[case]["amount_um"] * 1e-6)
+        assert relief["length"] == pytest.approx(IN_MODEL_TRUTH[case]["length_mm"] * 1e-3)
+    assert not (out["tip_relief"].signals == out["tip_relief_small"].signals).all()
+
+
+def test_relief_errors_and_the_length_out_of_load(tiny_grid):
+    """Signed errors of a relief fit: exact at the truth; along the ridge the amount is off, r (1 - delta/S) is not."""
+    from gearpipe.gap._benchmark import IN_MODEL_TRUTH, _in_model_errors, _out_of_load_error
+    from gearpipe.gap._inmodel import _active_half, _static_deflection
+    from gearpipe.simulate import generate_batch
+
+    sim = generate_batch(dict(tiny_grid, seed=0), progress=False)
+    gen = sim.info["generator"]
+    half, delta = _active_half(gen), _static_deflection(gen, sim.meta)
+    truth = IN_MODEL_TRUTH["tip_relief"]
+    at_truth = {"amount_um": truth["amount_um"], "length_fraction": truth["length_mm"] * 1e-3 / half}
+    assert _in_model_errors("tip_relief", at_truth, sim) == pytest.approx({"amount_um": 0.0, "length_mm": 0.0})
+    assert _out_of_load_error("tip_relief", at_truth, sim) == pytest.approx(0.0, abs=1e-12)
+    # the amount doubled, the length chosen to keep the tip out of load over the same r (1 - delta/S)
+    S2 = 2 * truth["amount_um"]
+    kept = truth["length_mm"] * 1e-3 * (1 - delta / (truth["amount_um"] * 1e-6)) / (1 - delta / (S2 * 1e-6))
+    ridge = {"amount_um": S2, "length_fraction": kept / half}
+    errors = _in_model_errors("tip_relief", ridge, sim)
+    assert errors["amount_um"] == pytest.approx(1.0)
+    assert errors["length_mm"] == pytest.approx(kept * 1e3 / truth["length_mm"] - 1) and errors["length_mm"] < 0
+    assert _out_of_load_error("tip_relief", ridge, sim) == pytest.approx(0.0, abs=1e-12)
+    # a fitted amount below the deflection has no length out of load
+    small = {"amount_um": 0.5 * delta * 1e6, "length_fraction": 0.4}
+    assert np.isnan(_out_of_load_error("tip_relief_small", small, sim))
+    assert np.isnan(_out_of_load_error("model_6dof", {"model_index": 3}, sim))
+
+
+def test_refusal_names_the_failed_tests():
+    """The control table says which test of the decision rule refused the top-ranked candidate."""
+    import pandas as pd
+
+    from gearpipe.gap._benchmark import _refusal
+
+    row = {"effect": "MeshTipRelief", "significant": False, "shrinkage_low": 0.86, "new_gaps": [],
+           "auc_agrees": False, "auc_before": 0.999, "auc_after": 0.95, "shrinkage_auc": 0.1}
+    text = _refusal(pd.DataFrame([row]), 0.5)
+    assert text == "the domain AUC disagrees (0.999 -> 0.950: 10% of its excess over 0.5 removed)"
+    text = _refusal(pd.DataFrame([dict(row, shrinkage_low=0.3, auc_agrees=True, new_gaps=["kurtosis"])]), 0.5)
+    assert text == "MMD lower end 0.30 <= 0.5; opens new gaps in ['kurtosis']"
+    assert _refusal(pd.DataFrame([dict(row, significant=True)]), 0.5) == ""
+    assert _refusal(pd.DataFrame(columns=list(row)), 0.5) == ""
