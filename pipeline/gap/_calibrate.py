@@ -28,7 +28,11 @@ hardest benchmark cases the median MMD shrinkage of the hidden effect's own
 calibration rose from 0.37 to 0.91 at the same budget).  Every evaluation
 applies the effect with one fixed ``random_state`` (common random numbers),
 so the objective is a deterministic function of the parameters and the
-whole calibration is reproducible.  The point kept is the evaluated one with
+whole calibration is reproducible.  An effect with a ``local_share``
+(:class:`~gearpipe.gap.MeshTipRelief`, whose basin is narrower than the
+emulator resolves) spends that share of each calibration's evaluations last
+on a Nelder-Mead search of the measure itself from the best point
+(:func:`_local_search`).  The point kept is the evaluated one with
 the smallest gap on the calibration measure.  An all-integer space of at most
 ``budget`` points (the model index of :class:`~gearpipe.gap.DynamicModel`) is
 evaluated point by point instead.  An in-model effect (one evaluation is a
@@ -377,13 +381,15 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
             )
         return eff, X, out
 
+    limit = [budget]  # lowered while the emulator searches, when a local search is to follow
+
     def evaluate(u):
         """(score, u, features or None if refused) at box position u, cached; the budget counts distinct positions."""
         u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
         key = tuple(np.round(u, 12))
         if key in cache:
             return cache[key]
-        if len(cache) >= budget:
+        if len(cache) >= limit[0]:
             raise _BudgetExhausted
         try:
             X = features_for(u, search_batch)[1]
@@ -406,7 +412,14 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
         d = len(space)
         n_init = min(budget, max(d + 1, int(budget * _INIT_FRACTION)))
         grid = _integer_grid(space)
-        if grid is not None and len(grid) <= budget:  # a few integer values (a model index): try them all
+        searched = grid is None or len(grid) > budget
+        # an effect with a basin narrower than the emulator resolves keeps the last share of this call's
+        # evaluations for a local search of the measure (never the space-filling start's)
+        n_local = 0
+        if searched:
+            left = budget - len(cache) - (n_init if resume is None else 0)
+            n_local = int(min(round(getattr(effect, "local_share", 0.0) * (budget - len(cache))), max(left, 0)))
+        if not searched:  # a few integer values (a model index): try them all
             for u in grid:
                 evaluate(u)
         elif resume is None:
@@ -415,8 +428,12 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
                 starts += list(qmc.LatinHypercube(d, seed=rng).random(n_init - 1))
             for u in starts:
                 evaluate(u)
-        if grid is None or len(grid) > budget:
+        if searched:
+            limit[0] = budget - n_local
             _emulator_search(evaluate, cache, space, Xr, rng)
+            limit[0] = budget
+            if n_local:
+                _local_search(evaluate, cache)
         best_u = min(cache.values(), key=lambda t: t[0])[1]
     best, Xs1, batch_after = features_for(best_u)
     score_after = _score(Xs1, Xr, measure, score_seed)
@@ -602,6 +619,40 @@ def _emulator_search(evaluate, cache, space, Xr, rng):
             evaluate(u_next)
     except _BudgetExhausted:
         return
+
+
+def _local_search(evaluate, cache):
+    """Nelder-Mead on the gap measure itself from the best evaluation, until the budget ends.
+
+    The emulator models the features in units of how far they move over the
+    whole box, so it places the optimum only to within about a hundredth of
+    the box; where the basin is narrower than that (a tip relief's length:
+    3 % off already leaves 0.3 of the gap), the measure itself, searched
+    locally, goes the rest of the way.  The first simplex spans the spread
+    of the best ``d + 1`` evaluations in every coordinate (between 0.002 and
+    0.05 of the box); points are clipped to the box.
+    """
+    from scipy.optimize import minimize
+
+    done = sorted((v for v in cache.values() if v[2] is not None), key=lambda t: t[0])
+    if not done:
+        return
+    best = np.asarray(done[0][1], dtype=float)
+    d = len(best)
+    near = np.array([v[1] for v in done[: d + 1]])
+    step = np.clip(np.abs(near - best).max(axis=0), _LOCAL_STEP[0], _LOCAL_STEP[1])
+    # step into the box from a face
+    simplex = np.vstack([best] + [best + np.where(np.arange(d) == i, step * (1 if best[i] <= 0.5 else -1), 0.0)
+                                  for i in range(d)])
+    try:
+        minimize(lambda u: evaluate(u)[0], best, method="Nelder-Mead",
+                 options={"initial_simplex": simplex, "xatol": 1e-5, "fatol": 0.0, "maxfev": _LOCAL_MAXFEV})
+    except _BudgetExhausted:
+        return
+
+
+_LOCAL_STEP = (0.002, 0.05)  # the local search's first steps, share of the box
+_LOCAL_MAXFEV = 500  # calls of the local search (cached positions cost no budget: this bounds the loop)
 
 
 def _check_common(sim_batch, real_features, feature_fn, measure, budget, random_state):

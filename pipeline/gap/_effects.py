@@ -600,6 +600,11 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
     measured_params : tuple of str, optional
         Bounded parameters that :meth:`guess` measures: a calibrator keeps a
         guessed value of them fixed instead of searching from it.
+    local_share : float, default=0.0
+        Share of every calibration's new evaluations that the calibrator
+        spends last on a local (Nelder-Mead) search of the gap measure from
+        the best point of the emulator's search, for an effect whose basin is
+        narrower than the emulator resolves.
 
     Examples
     --------
@@ -624,6 +629,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
     frequency_params: tuple = ()
     measured_params: tuple = ()  # bounded parameters a guess fixes instead of starting them (see the module doc)
     resimulates: bool = False  # an in-model effect: applied by re-simulating the batch
+    local_share: float = 0.0  # share of a calibration's evaluations kept for a local search at the end
 
     @classmethod
     def random_instance(cls, strength, random_state=None):

@@ -302,6 +302,9 @@ class MeshTipRelief(InModelEffect):
     bounds = {"amount_um": (0.0, 40.0), "length_fraction": (0.05, 1.0)}
     benchmark_ranges = {"amount_um": ((3.0, 6.0), (6.0, 12.0), (12.0, 25.0)),
                         "length_fraction": ((0.2, 0.7),) * 3}
+    # the basin is narrower than the emulator resolves (10 um over 3 mm, 36 a side: 3 % off in the length
+    # leaves 0.3 of the gap, 6 % off in the amount a domain AUC of 0.98): a local search of the measure ends it
+    local_share = 0.25
 
     def __init__(self, amount_um=0.0, length_fraction=0.4, kind="linear", on="both"):
         self.amount_um = amount_um

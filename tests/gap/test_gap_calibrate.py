@@ -173,3 +173,54 @@ def test_auc_agreement_rejects_a_mimic_the_classifier_still_sees():
     assert not auc_agrees(mimic, Xr, 0.05, 20, 0.05, np.random.default_rng(0))
     assert auc_agrees(gen.normal(size=(40, 4)), Xr, 0.05, 20, 0.05, np.random.default_rng(0))
     assert auc_agrees(mimic, Xr, 0.8, 30, 0.05, np.random.default_rng(0))  # a large AUC shrinkage agrees
+
+
+def test_local_search_ends_in_a_basin_narrower_than_the_emulator_resolves():
+    """From a point a hundredth of the box off a basin a few thousandths wide, Nelder-Mead on the measure
+    itself goes the rest of the way within its evaluations, and stops at the budget."""
+    from gearpipe.gap._calibrate import _BudgetExhausted, _local_search
+
+    centre, width = np.array([0.31, 0.62]), np.array([0.003, 0.01])
+    cache, limit = {}, [3]
+
+    def evaluate(u):
+        u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+        key = tuple(np.round(u, 12))
+        if key not in cache:
+            if len(cache) >= limit[0]:
+                raise _BudgetExhausted
+            cache[key] = (float(np.sum(((u - centre) / width) ** 2)), u, np.zeros((1, 1)))
+        return cache[key]
+
+    for u in ([0.32, 0.61], [0.35, 0.60], [0.30, 0.66]):  # where an emulator's search ended
+        evaluate(u)
+    start = min(v[0] for v in cache.values())
+    limit[0] = 3 + 30
+    _local_search(evaluate, cache)
+    assert len(cache) == limit[0]
+    assert min(v[0] for v in cache.values()) < 0.05 * start
+    _local_search(evaluate, {})  # nothing evaluated: nothing to start from
+
+
+class _LocalNoise(AdditiveNoise):
+    """Additive noise whose calibration keeps half of its evaluations for the local search."""
+
+    local_share = 0.5
+
+
+def test_calibration_keeps_the_local_share_of_the_budget(sim, real, monkeypatch):
+    """The emulator stops short of the budget by the effect's local share; the local search spends the rest."""
+    from gearpipe.gap import _calibrate
+
+    seen = []
+    original = _calibrate._local_search
+
+    def spy(evaluate, cache):
+        seen.append(len(cache))
+        original(evaluate, cache)
+
+    monkeypatch.setattr(_calibrate, "_local_search", spy)
+    cal = calibrate_effect(_LocalNoise(), sim, real, feature_fn=cheap_features, budget=12, random_state=0)
+    assert seen == [6] and cal.n_evals == 12
+    calibrate_effect(AdditiveNoise(), sim, real, feature_fn=cheap_features, budget=12, random_state=0)
+    assert seen == [6]  # no local share: no local search
