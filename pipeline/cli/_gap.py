@@ -157,8 +157,8 @@ def add_benchmark(gap_subparsers):
     p.add_argument("--no-hidden", action="store_true", help="skip the hidden-effect cases (run the controls only)")
     p.add_argument("--controls", default="null,square_law,notch,tip_relief,model_6dof",
                    help="comma-separated control cases (null, square_law, notch: no effect may be named) and "
-                        "in-model cases (tip_relief, model_6dof, tooth_errors: the in-model candidate must be "
-                        "named), or 'none' (default: the first five)")
+                        "in-model cases (tip_relief, tip_relief_small, model_6dof, tooth_errors: the in-model "
+                        "candidate must be named), or 'none' (default: the first five)")
     p.add_argument("--candidates", default="all", choices=("all", "library"),
                    help="candidates of every diagnosis: the library and the in-model effects (all), or the "
                         "post-processing library alone (library; much faster: nothing is re-simulated)")
