@@ -24,7 +24,11 @@ def test_floors_cover_the_apis_used():
     # (distribution, the first version with the API, a pattern that finds a use of it)
     needs = [
         ("scikit-learn", (1, 6), r"\bvalidate_data\b|ensure_all_finite"),
+        # StratifiedGroupKFold(shuffle=True) keeps each group's class counts with the group since 1.8
+        ("scikit-learn", (1, 8), r"StratifiedGroupKFold\(n_splits=n_splits, \*\*kw\)"),
         ("mlflow", (3, 0), r"log_model\(\s*name=|search_logged_models"),
+        # to_parquet/read_parquet keep DataFrame.attrs since pandas 2.1 (write_table's feature settings)
+        ("pandas", (2, 1), r"\.attrs = [^\n]*\n\s*\w+\.to_parquet\("),
     ]
     for dist, first, pattern in needs:
         users = _uses(pattern)
@@ -64,3 +68,17 @@ def test_import_name_is_gearpipe_and_pickles_say_so():
     assert Path(gearpipe.__file__).resolve().parent == REPO / "pipeline"
     blob = pickle.dumps(make_severity_pipeline())
     assert b"gearpipe.models" in blob and b"pipeline.models" not in blob
+
+
+def test_floors_job_pins_every_lower_bound():
+    # make floors installs with these constraints: every ">=" dependency at its floor, "==" pins as they are
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("floor_constraints", REPO / ".ci" / "floor_constraints.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    pins = dict(line.split("==") for line in module.floor_constraints(REPO / "pyproject.toml"))
+    lower = [re.match(r"[\w.-]+", req).group() for req in PYPROJECT["project"]["dependencies"] if ">=" in req]
+    assert sorted(pins) == sorted(lower)
+    for name, version in pins.items():
+        assert tuple(int(v) for v in version.split(".")) == _floor(name)

@@ -84,7 +84,10 @@ def test_csv_channel_seed_jobs(multichannel, tmp_path):
                "--n-components", "4", "--out", out, "--no-progress") == 0
     df = pd.read_csv(out)
     expected = extract_features(load_dataset(multichannel), method="wpt", channel="a2", progress=False)
-    np.testing.assert_allclose(df[list(FEATURE_NAMES)].to_numpy(), expected[list(FEATURE_NAMES)].to_numpy(), rtol=1e-14)
+    # atol: before pandas 3 read_csv's default float converter is not round-trip exact (a few 1e-16 off
+    # near zero, 0.0 with float_precision="round_trip"); a wrong channel or seed is off by far more
+    np.testing.assert_allclose(df[list(FEATURE_NAMES)].to_numpy(), expected[list(FEATURE_NAMES)].to_numpy(),
+                               rtol=1e-14, atol=1e-14)
     out2 = tmp_path / "g.csv"
     run(multichannel, "--method", "wpt", "--channel", "1", "--out", out2, "--no-progress")
     pd.testing.assert_frame_equal(pd.read_csv(out2), df)
