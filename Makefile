@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: run test docs bench gap-bench clean
+.PHONY: run test floors docs bench gap-bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -20,6 +20,34 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# make floors: the declared lowest versions installed and tested, in a venv of their own. Every ">="
+# dependency is pinned to its floor (.ci/floor_constraints.py reads pyproject.toml); what the floors
+# pull in themselves, and the test extra (tools, which no user of gearpipe installs), stay free.
+FLOORS := .venv-floors
+FLOORS_STAMP := $(FLOORS)/.installed
+# A subset that uses every dependency: io (h5py, pyarrow, pandas, scipy.io), decompose (EMD-signal,
+# numba, PyWavelets), features (tqdm, processes), models (torch, scikit-learn), evaluate (grouped
+# folds), transfer (matplotlib), order (scipy.signal), tracking and the learning commands (mlflow,
+# its SQLite store and server), the gap benchmark on a dask cluster.
+FLOORS_TESTS := tests/test_packaging.py tests/io tests/decompose/test_decompose_numba.py \
+	tests/decompose/test_decompose_api.py tests/features/test_features_extract.py \
+	tests/features/test_features_cli.py tests/models tests/evaluate/test_evaluate_protocols.py \
+	tests/transfer/test_transfer_curve.py tests/order tests/tracking tests/cli/test_cli_learn.py \
+	tests/gap/test_gap_benchmark_dask.py
+
+$(FLOORS_STAMP): pyproject.toml .ci/floor_constraints.py
+	rm -rf $(FLOORS)
+	$(PY) -m venv $(FLOORS)
+	$(FLOORS)/bin/python -m pip install --quiet --upgrade pip
+	$(FLOORS)/bin/python -m pip install --quiet torch==2.13.0
+	$(FLOORS)/bin/python .ci/floor_constraints.py > $(FLOORS)/constraints.txt
+	$(FLOORS)/bin/python -m pip install --quiet -c $(FLOORS)/constraints.txt -e '.[test]'
+	touch $(FLOORS_STAMP)
+
+# numba's cache of its own (numba at its floor would otherwise recompile over .venv's kernels)
+floors: $(FLOORS_STAMP)
+	NUMBA_CACHE_DIR=$(CURDIR)/$(FLOORS)/numba-cache $(FLOORS)/bin/python -m pytest -q -p no:cacheprovider --durations=10 $(FLOORS_TESTS)
 
 $(DOCS_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[docs]'
@@ -42,4 +70,4 @@ gap-bench: $(STAMP)
 	$(BIN)/gearpipe gap benchmark --jobs 2
 
 clean:
-	rm -rf $(VENV) runs output docs/_build docs/jupyter_execute docs/cli.rst
+	rm -rf $(VENV) $(FLOORS) runs output docs/_build docs/jupyter_execute docs/cli.rst
