@@ -29,12 +29,13 @@ FLOORS_STAMP := $(FLOORS)/.installed
 # A subset that uses every dependency: io (h5py, pyarrow, pandas, scipy.io), decompose (EMD-signal,
 # numba, PyWavelets), features (tqdm, processes), models (torch, scikit-learn), evaluate (grouped
 # folds), transfer (matplotlib), order (scipy.signal), tracking and the learning commands (mlflow,
-# its SQLite store and server), the gap benchmark on a dask cluster.
+# its SQLite store and server), the gap benchmark on a dask cluster, a seeded gap calibration
+# (scipy.stats.qmc, sklearn's Gaussian process).
 FLOORS_TESTS := tests/test_packaging.py tests/io tests/decompose/test_decompose_numba.py \
 	tests/decompose/test_decompose_api.py tests/features/test_features_extract.py \
 	tests/features/test_features_cli.py tests/models tests/evaluate/test_evaluate_protocols.py \
 	tests/transfer/test_transfer_curve.py tests/order tests/tracking tests/cli/test_cli_learn.py \
-	tests/gap/test_gap_benchmark_dask.py
+	tests/gap/test_gap_benchmark_dask.py tests/gap/test_gap_inmodel.py::test_calibration_recovers_a_hidden_tip_relief
 
 $(FLOORS_STAMP): pyproject.toml .ci/floor_constraints.py
 	rm -rf $(FLOORS)
