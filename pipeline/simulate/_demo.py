@@ -6,6 +6,8 @@ condition and the amplitude (or the damping) the fault severity.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pandas as pd
 
@@ -17,16 +19,16 @@ __all__ = ["demo_signals"]
 
 def demo_signals(
     *,
-    frequencies=(20.0, 40.0, 60.0, 80.0),
-    amplitudes=(1.0, 2.0),
-    damping=0.02,
-    n_sets=50,
-    n_samples=1024,
-    fs=1024.0,
-    noise=0.2,
-    scatter=0.05,
-    random_state=0,
-):
+    frequencies: Sequence[float] = (20.0, 40.0, 60.0, 80.0),
+    amplitudes: Sequence[float] = (1.0, 2.0),
+    damping: float = 0.02,
+    n_sets: int = 50,
+    n_samples: int = 1024,
+    fs: float = 1024.0,
+    noise: float = 0.2,
+    scatter: float = 0.05,
+    random_state: int | np.random.Generator | None = 0,
+) -> SignalBatch:
     """Damped sinusoids plus noise, one class per amplitude and one condition per frequency.
 
     Parameters

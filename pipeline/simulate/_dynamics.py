@@ -63,6 +63,8 @@ Vib. 301, 927-949 (the friction moments and off-line forces).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from scipy.signal import fftconvolve, firwin, kaiserord
@@ -126,7 +128,7 @@ class DriveTrain:
     bearing_stiffness_offline: float | None = None
     control_damping_ratio: float = 0.7
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The drive train's parameters as a dict.
 
         Returns
@@ -375,7 +377,8 @@ def _finish(m, K0, C0, g, w_load, w_acc, sensor_vec, h0, h1, names):
     )
 
 
-def natural_frequencies(pair, model="6dof", drive=None, k_mesh=None):
+def natural_frequencies(pair: GearPair, model: str = "6dof", drive: DriveTrain | None = None,
+                        k_mesh: float | None = None) -> np.ndarray:
     """Undamped natural frequencies of the linearised model, Hz, ascending.
 
     Parameters
@@ -683,31 +686,31 @@ def _static_state(sys, tables, theta0, torque0, accel0, backlash):
 # --- public API -----------------------------------------------------------------
 
 def simulate_gear_vibration(
-    pair,
-    cases,
+    pair: GearPair,
+    cases: Sequence[Case],
     *,
-    fs,
-    n_samples,
-    model="6dof",
-    drive=None,
-    damping="ratio",
-    backlash=None,
-    sensor="pinion",
-    warmup=0.02,
-    n_per_mesh=512,
-    transition=0.02,
-    stiffness="potential_energy",
-    n_harmonics=None,
-    step_factor=0.1,
-    substeps=None,
-    oversample=8,
-    chunk=256,
-    friction=None,
-    lubricant=None,
-    record_state=False,
-    progress=None,
-    compiled=True,
-):
+    fs: float,
+    n_samples: int,
+    model: str = "6dof",
+    drive: DriveTrain | None = None,
+    damping: str = "ratio",
+    backlash: float | None = None,
+    sensor: str = "pinion",
+    warmup: float = 0.02,
+    n_per_mesh: int = 512,
+    transition: float = 0.02,
+    stiffness: str = "potential_energy",
+    n_harmonics: int | None = None,
+    step_factor: float = 0.1,
+    substeps: int | None = None,
+    oversample: int = 8,
+    chunk: int = 256,
+    friction: float | str | None = None,
+    lubricant: Lubricant | None = None,
+    record_state: bool = False,
+    progress: Callable[..., Any] | None = None,
+    compiled: bool = True,
+) -> GearVibration:
     """Simulate the vibration of a gear pair for a batch of cases at once.
 
     Parameters
@@ -940,10 +943,12 @@ def _tach_times(t, theta):
     return t[idx] + frac * (t[idx + 1] - t[idx])
 
 
-def simulate_reference(pair, case, *, fs, n_samples, model="6dof", drive=None, damping="ratio",
-                       backlash=None, sensor="pinion", warmup=0.02, n_per_mesh=512, transition=0.02,
-                       stiffness="potential_energy", n_harmonics=None, friction=None, lubricant=None,
-                       rtol=1e-10, atol=1e-14, method="DOP853"):
+def simulate_reference(pair: GearPair, case: Case, *, fs: float, n_samples: int, model: str = "6dof",
+                       drive: DriveTrain | None = None, damping: str = "ratio", backlash: float | None = None,
+                       sensor: str = "pinion", warmup: float = 0.02, n_per_mesh: int = 512, transition: float = 0.02,
+                       stiffness: str = "potential_energy", n_harmonics: int | None = None,
+                       friction: float | str | None = None, lubricant: Lubricant | None = None, rtol: float = 1e-10,
+                       atol: float = 1e-14, method: str = "DOP853") -> GearVibration:
     """The same equations for one case, integrated by ``scipy.integrate.solve_ivp``.
 
     Slow; for verifying :func:`simulate_gear_vibration`.  Returns a

@@ -8,15 +8,18 @@ physical size (``severity_value``) and the unit of it.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, check_range
+from ._geometry import GearPair
 
 __all__ = ["RootCrack", "Spall", "ToothChip", "TipRelief", "FAULT_TYPES", "make_fault", "max_crack_depth"]
 
 
-def max_crack_depth(pair, crack_angle_deg=45.0):
+def max_crack_depth(pair: GearPair, crack_angle_deg: float = 45.0) -> float:
     """Deepest root crack the model supports: its tip reaches the tooth centreline (m).
 
     The crack starts where the involute meets the base (or root) circle and
@@ -70,11 +73,11 @@ class RootCrack:
     unit = "mm"
 
     @property
-    def severity_value(self):
+    def severity_value(self) -> float:
         """Crack depth in mm (the size in the dataset's ``severity_value`` column)."""
         return self.depth * 1e3
 
-    def check(self, pair):
+    def check(self, pair: GearPair) -> RootCrack:
         """Check the crack against the pair's geometry.
 
         Parameters
@@ -129,11 +132,11 @@ class Spall:
     unit = "mm^2"
 
     @property
-    def severity_value(self):
+    def severity_value(self) -> float:
         """Spall area in mm^2."""
         return self.width * self.length * 1e6
 
-    def check(self, pair):
+    def check(self, pair: GearPair) -> Spall:
         """Check the spall against the pair's face width and active profile.
 
         Parameters
@@ -185,11 +188,11 @@ class ToothChip:
     unit = "mm"
 
     @property
-    def severity_value(self):
+    def severity_value(self) -> float:
         """Lost profile length in mm."""
         return self.lost_length * 1e3
 
-    def check(self, pair):
+    def check(self, pair: GearPair) -> ToothChip:
         """Check the chip against the pair's active profile.
 
         Parameters
@@ -234,7 +237,7 @@ class TipRelief:
     kind: str = "linear"
     on: str = "both"
 
-    def check(self, pair):
+    def check(self, pair: GearPair) -> TipRelief:
         """Check the relief against the pair's active profile.
 
         Parameters
@@ -259,7 +262,7 @@ class TipRelief:
         check_option("on", self.on, ("both", "pinion", "gear"))
         return self
 
-    def deviation(self, pair, s):
+    def deviation(self, pair: GearPair, s: ArrayLike) -> np.ndarray:
         """Profile deviation e in m of a pair at line-of-action positions ``s`` (from T1).
 
         Parameters
@@ -285,7 +288,7 @@ class TipRelief:
             e += self.amount * np.clip((end - s) / self.length, 0, None) ** n
         return e
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The relief's parameters as a dict.
 
         Returns
@@ -298,7 +301,8 @@ class TipRelief:
 FAULT_TYPES = {"healthy": None, "crack": RootCrack, "spall": Spall, "chip": ToothChip}
 
 
-def make_fault(fault_type, pair, size_fraction, **options):
+def make_fault(fault_type: str, pair: GearPair, size_fraction: float,
+               **options) -> RootCrack | Spall | ToothChip | None:
     """Build a fault from its type and a size as a fraction of its supported maximum.
 
     Parameters

@@ -10,6 +10,7 @@ import copy
 import json
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -32,12 +33,12 @@ _SCATTER_KEYS = ("phase", "stiffness", "damping_ratio", "speed", "load")
 _UNITS = {"crack": "mm (crack depth)", "spall": "mm^2 (spall area)", "chip": "mm (lost contact length)"}
 
 
-def default_config():
+def default_config() -> dict[str, Any]:
     """The default configuration (a copy of ``default_simulation.json``)."""
     return json.loads(DEFAULT_CONFIG_PATH.read_text())
 
 
-def load_config(path=None, **overrides):
+def load_config(path: str | Path | None = None, **overrides) -> dict[str, Any]:
     """Read a JSON configuration over the defaults and apply ``overrides``.
 
     Unknown keys raise, so that a misspelt option is never silently ignored.
@@ -238,7 +239,8 @@ def _cases(config, pair):
     return out
 
 
-def generate_batch(config=None, *, progress=True, n_jobs=1, client=None):
+def generate_batch(config: dict[str, Any] | None = None, *, progress: bool = True, n_jobs: int = 1,
+                   client: Any = None) -> SignalBatch:
     """Simulate the grid of ``config`` and return it as a :class:`SignalBatch`.
 
     Parameters
@@ -379,7 +381,8 @@ def _simulate_chunk(cases, start, pair, drive, config, substeps, progress=None):
     return res.acceleration.astype(np.float32), res.speed_hz.astype(np.float32), res.tach
 
 
-def generate_dataset(out, config=None, *, overwrite=False, progress=True):
+def generate_dataset(out: str | Path, config: dict[str, Any] | None = None, *, overwrite: bool = False,
+                     progress: bool = True) -> Path:
     """Simulate ``config`` and write the dataset to ``out`` atomically; return its path.
 
     Parameters

@@ -6,6 +6,7 @@ shift).  Lengths in metres, angles in radians unless a name says ``_deg``.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -97,51 +98,51 @@ class GearPair:
 
     # --- radii -------------------------------------------------------------
     @property
-    def pressure_angle(self):
+    def pressure_angle(self) -> float:
         """Pressure angle in rad."""
         return np.deg2rad(self.pressure_angle_deg)
 
     @property
-    def pitch_radius1(self):
+    def pitch_radius1(self) -> float:
         """Pitch radius of the pinion, m z1 / 2, in m."""
         return self.module * self.z1 / 2
 
     @property
-    def pitch_radius2(self):
+    def pitch_radius2(self) -> float:
         """Pitch radius of the gear, m z2 / 2, in m."""
         return self.module * self.z2 / 2
 
     @property
-    def base_radius1(self):
+    def base_radius1(self) -> float:
         """Base radius of the pinion, rb = m z cos(a) / 2, in m."""
         return self.pitch_radius1 * np.cos(self.pressure_angle)
 
     @property
-    def base_radius2(self):
+    def base_radius2(self) -> float:
         """Base radius of the gear in m."""
         return self.pitch_radius2 * np.cos(self.pressure_angle)
 
     @property
-    def addendum_radius1(self):
+    def addendum_radius1(self) -> float:
         """Tip (addendum) radius of the pinion, pitch radius + m, in m."""
         return self.pitch_radius1 + self.module
 
     @property
-    def addendum_radius2(self):
+    def addendum_radius2(self) -> float:
         """Tip (addendum) radius of the gear in m."""
         return self.pitch_radius2 + self.module
 
     @property
-    def root_radius1(self):
+    def root_radius1(self) -> float:
         """Root radius of the pinion, pitch radius - 1.25 m, in m."""
         return self.pitch_radius1 - 1.25 * self.module
 
     @property
-    def root_radius2(self):
+    def root_radius2(self) -> float:
         """Root radius of the gear in m."""
         return self.pitch_radius2 - 1.25 * self.module
 
-    def bore_radius(self, which):
+    def bore_radius(self, which: int) -> float:
         """Bore radius of gear 1 or 2 in m (0.4 r_root unless given).
 
         Parameters
@@ -159,47 +160,47 @@ class GearPair:
         return 0.4 * rf if r is None else r
 
     @property
-    def center_distance(self):
+    def center_distance(self) -> float:
         """Centre distance m (z1 + z2) / 2 in m."""
         return self.module * (self.z1 + self.z2) / 2
 
     @property
-    def ratio(self):
+    def ratio(self) -> float:
         """Speed ratio z2 / z1 (> 1 for a reduction)."""
         return self.z2 / self.z1
 
     # --- line of action ----------------------------------------------------
     @property
-    def base_pitch(self):
+    def base_pitch(self) -> float:
         """pb = pi m cos(a), the tooth spacing along the line of action."""
         return np.pi * self.module * np.cos(self.pressure_angle)
 
     @property
-    def line_of_action_length(self):
+    def line_of_action_length(self) -> float:
         """Distance T1T2 between the tangency points on the two base circles."""
         return self.center_distance * np.sin(self.pressure_angle)
 
     @property
-    def start_of_contact(self):
+    def start_of_contact(self) -> float:
         """Distance from T1 where a tooth pair enters contact (gear tip meets pinion flank)."""
         ra2, rb2 = self.addendum_radius2, self.base_radius2
         return self.line_of_action_length - np.sqrt(ra2**2 - rb2**2)
 
     @property
-    def end_of_contact(self):
+    def end_of_contact(self) -> float:
         """Distance from T1 where a pair leaves contact (pinion tip)."""
         ra1, rb1 = self.addendum_radius1, self.base_radius1
         return np.sqrt(ra1**2 - rb1**2)
 
     @property
-    def contact_ratio(self):
+    def contact_ratio(self) -> float:
         """eps = [sqrt(ra1^2-rb1^2) + sqrt(ra2^2-rb2^2) - a sin(a)] / (pi m cos(a))."""
         ra1, rb1 = self.addendum_radius1, self.base_radius1
         ra2, rb2 = self.addendum_radius2, self.base_radius2
         num = np.sqrt(ra1**2 - rb1**2) + np.sqrt(ra2**2 - rb2**2) - self.center_distance * np.sin(self.pressure_angle)
         return float(num / (np.pi * self.module * np.cos(self.pressure_angle)))
 
-    def half_base_tooth_angle(self, which):
+    def half_base_tooth_angle(self, which: int) -> float:
         """Half tooth angle on the base circle, a2 = pi/(2z) + inv(a0), of gear 1 or 2.
 
         Parameters
@@ -216,12 +217,12 @@ class GearPair:
         return np.pi / (2 * z) + involute(self.pressure_angle)
 
     @property
-    def equivalent_mass(self):
+    def equivalent_mass(self) -> float:
         """Equivalent mass on the line of action, J1 J2 / (J1 rb2^2 + J2 rb1^2), in kg."""
         j1, j2 = self.inertia1, self.inertia2
         return j1 * j2 / (j1 * self.base_radius2**2 + j2 * self.base_radius1**2)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The pair's parameters as a dict (JSON-serialisable; :meth:`from_dict` reads it back).
 
         Returns
@@ -231,7 +232,7 @@ class GearPair:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: dict[str, Any]) -> GearPair:
         """Build a pair from a dict of parameters, refusing unknown keys.
 
         Parameters

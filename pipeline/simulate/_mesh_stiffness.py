@@ -34,9 +34,12 @@ tooth deflections - a new bidimensional analytical formula. J. Mech. Des.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, check_range, ensure_int
 from ._faults import RootCrack, Spall, ToothChip
+from ._faults import TipRelief
+from ._geometry import GearPair
 
 __all__ = [
     "hertzian_stiffness",
@@ -60,7 +63,7 @@ _FILLET_COEFFS = np.array([
 ])
 
 
-def hertzian_stiffness(pair, width=None):
+def hertzian_stiffness(pair: GearPair, width: float | None = None) -> float:
     """Hertzian contact stiffness kh = pi E L / (4 (1 - nu^2)) in N/m.
 
     Parameters
@@ -186,7 +189,8 @@ def _slices(pair, fault):
     raise ParameterError(f"Unknown fault {fault!r}; expected RootCrack, Spall, ToothChip or None.")
 
 
-def tooth_pair_stiffness(pair, angle, *, fault=None):
+def tooth_pair_stiffness(pair: GearPair, angle: ArrayLike, *,
+                         fault: RootCrack | Spall | ToothChip | None = None) -> np.ndarray:
     """Stiffness of one tooth pair as it rolls through the mesh (potential energy method).
 
     Parameters
@@ -247,7 +251,8 @@ def _pair_slots(pair, theta):
     return (u, j), (u + step, (j - 1) % pair.z1)
 
 
-def mesh_stiffness(pair, theta, *, fault=None, method="potential_energy", n_harmonics=None):
+def mesh_stiffness(pair: GearPair, theta: ArrayLike, *, fault: RootCrack | Spall | ToothChip | None = None,
+                   method: str = "potential_energy", n_harmonics: int | None = None) -> np.ndarray:
     """Total mesh stiffness at pinion angles ``theta``.
 
     Parameters
@@ -295,7 +300,7 @@ def mesh_stiffness(pair, theta, *, fault=None, method="potential_energy", n_harm
     return ka + kb
 
 
-def single_double_stiffness(pair, n=2048):
+def single_double_stiffness(pair: GearPair, n: int = 2048) -> tuple[float, float]:
     """Mean potential-energy stiffness over the single- and the double-pair zones (N/m).
 
     Parameters
@@ -317,7 +322,8 @@ def single_double_stiffness(pair, n=2048):
     return float(k[~double].mean()), float(k[double].mean())
 
 
-def rectangular_mesh_stiffness(theta, z1, contact_ratio, k_single, k_double):
+def rectangular_mesh_stiffness(theta: ArrayLike, z1: int, contact_ratio: float, k_single: float,
+                               k_double: float) -> np.ndarray:
     """Rectangular-wave mesh stiffness (seed 000, section 3.2).
 
     Within each mesh period 2 pi / z1 the first (eps - 1) of the period is
@@ -344,7 +350,7 @@ def rectangular_mesh_stiffness(theta, z1, contact_ratio, k_single, k_double):
     return np.where(phase < contact_ratio - 1, k_double, k_single)
 
 
-def fit_fourier_series(values, n_harmonics):
+def fit_fourier_series(values: np.ndarray, n_harmonics: int) -> np.ndarray:
     """Fourier coefficients of one period of a curve sampled uniformly.
 
     Parameters
@@ -371,7 +377,7 @@ def fit_fourier_series(values, n_harmonics):
     return np.asarray(coeffs)
 
 
-def fourier_series(phase, coeffs):
+def fourier_series(phase: ArrayLike, coeffs: ArrayLike) -> np.ndarray:
     """Evaluate k0 + sum a_i cos(i phase) + b_i sin(i phase) (see :func:`fit_fourier_series`).
 
     Parameters
@@ -393,8 +399,9 @@ def fourier_series(phase, coeffs):
     return out
 
 
-def mesh_tables(pair, *, fault=None, relief=None, n_per_mesh=512, method="potential_energy", n_harmonics=None,
-                transition=0.0):
+def mesh_tables(pair: GearPair, *, fault: RootCrack | Spall | ToothChip | None = None, relief: TipRelief | None = None,
+                n_per_mesh: int = 512, method: str = "potential_energy", n_harmonics: int | None = None,
+                transition: float = 0.0) -> np.ndarray:
     """Per-revolution tables of the two tooth-pair slots, for the dynamics.
 
     Parameters

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import abc
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, as_signal, check_finite_scalar
 
@@ -145,19 +147,19 @@ class Constant(_Profile):
     def __post_init__(self):
         check_finite_scalar("level", self.level)
 
-    def scaled(self, factor):
+    def scaled(self, factor: float) -> Constant:
         return Constant(self.level * factor)
 
-    def label(self):
+    def label(self) -> str:
         return f"{self.level:g}"
 
-    def value(self, t):
+    def value(self, t: ArrayLike) -> np.ndarray:
         return np.full(np.shape(t), float(self.level))
 
-    def integral(self, t):
+    def integral(self, t: ArrayLike) -> np.ndarray:
         return self.level * np.asarray(t, float)
 
-    def derivative(self, t):
+    def derivative(self, t: ArrayLike) -> np.ndarray:
         return np.zeros(np.shape(t))
 
 
@@ -192,21 +194,21 @@ class Ramp(_Profile):
         if self.t_end <= self.t_start:
             raise ParameterError(f"Ramp needs t_end > t_start, got t_start={self.t_start}, t_end={self.t_end}.")
 
-    def scaled(self, factor):
+    def scaled(self, factor: float) -> Ramp:
         return Ramp(self.start * factor, self.end * factor, self.t_end, self.t_start)
 
-    def label(self):
+    def label(self) -> str:
         return f"ramp{self.start:g}-{self.end:g}"
 
     @property
     def _rate(self):
         return (self.end - self.start) / (self.t_end - self.t_start)
 
-    def value(self, t):
+    def value(self, t: ArrayLike) -> np.ndarray:
         tc = np.clip(np.asarray(t, float), self.t_start, self.t_end)
         return self.start + self._rate * (tc - self.t_start)
 
-    def integral(self, t):
+    def integral(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)
         tc = np.clip(t, self.t_start, self.t_end)
         before = self.start * np.minimum(t, self.t_start)
@@ -214,7 +216,7 @@ class Ramp(_Profile):
         after = self.end * np.maximum(t - self.t_end, 0.0)
         return before + during + after
 
-    def derivative(self, t):
+    def derivative(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)
         return np.where((t >= self.t_start) & (t < self.t_end), self._rate, 0.0)
 
@@ -248,22 +250,22 @@ class SineRipple(_Profile):
         if self.frequency <= 0:
             raise ParameterError(f"SineRipple frequency must be > 0 Hz, got {self.frequency}.")
 
-    def scaled(self, factor):
+    def scaled(self, factor: float) -> SineRipple:
         return SineRipple(self.mean * factor, self.amplitude * factor, self.frequency, self.phase)
 
-    def label(self):
+    def label(self) -> str:
         return f"{self.mean:g}ripple{self.amplitude:g}at{self.frequency:g}"
 
-    def value(self, t):
+    def value(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)
         return self.mean + self.amplitude * np.sin(2 * np.pi * self.frequency * t + self.phase)
 
-    def integral(self, t):
+    def integral(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)
         w = 2 * np.pi * self.frequency
         return self.mean * t - self.amplitude / w * (np.cos(w * t + self.phase) - np.cos(self.phase))
 
-    def derivative(self, t):
+    def derivative(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)
         w = 2 * np.pi * self.frequency
         return self.amplitude * w * np.cos(w * t + self.phase)
@@ -299,13 +301,13 @@ class Tabulated(_Profile):
         seg = 0.5 * (v[1:] + v[:-1]) * np.diff(t)
         object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(seg)]))
 
-    def scaled(self, factor):
+    def scaled(self, factor: float) -> Tabulated:
         return Tabulated(self.times, self.values * factor)
 
-    def label(self):
+    def label(self) -> str:
         return f"table{self.values.mean():.3g}"
 
-    def value(self, t):
+    def value(self, t: ArrayLike) -> np.ndarray:
         return np.interp(np.asarray(t, float), self.times, self.values)
 
     def _antiderivative(self, t):
@@ -318,11 +320,11 @@ class Tabulated(_Profile):
         inside = self._cum[i] + vk[i] * dt + 0.5 * slope * dt**2
         return inside + vk[0] * np.minimum(t - tk[0], 0) + vk[-1] * np.maximum(t - tk[-1], 0)
 
-    def integral(self, t):
+    def integral(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)
         return self._antiderivative(t) - self._antiderivative(np.zeros(1))[0]
 
-    def derivative(self, t):
+    def derivative(self, t: ArrayLike) -> np.ndarray:
         t = np.asarray(t, float)
         tk, vk = self.times, self.values
         i = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2)
@@ -333,7 +335,9 @@ class Tabulated(_Profile):
 _KINDS = {"constant": Constant, "ramp": Ramp, "sine": SineRipple, "tabulated": Tabulated}
 
 
-def profile_from_dict(d):
+def profile_from_dict(
+    d: dict[str, Any] | float | Constant | Ramp | SineRipple | Tabulated,
+) -> Constant | Ramp | SineRipple | Tabulated:
     """Build a profile from ``{'kind': ..., **params}`` (the inverse of ``to_dict``).
 
     Parameters

@@ -33,10 +33,13 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_keys, check_option, check_range, ensure_int
+from ._geometry import GearPair
 
 __all__ = ["ToothErrors", "TOOTH_ERROR_KEYS"]
 
@@ -66,7 +69,7 @@ class ToothErrors:
     gear_profile: np.ndarray
 
     @classmethod
-    def from_config(cls, spec, pair):
+    def from_config(cls, spec: dict[str, Any] | None, pair: GearPair) -> ToothErrors | None:
         """The errors a ``tooth_errors`` configuration asks for, or None when there are none.
 
         Parameters
@@ -118,7 +121,7 @@ class ToothErrors:
         errors = cls(**out)
         return errors if errors.any() else None
 
-    def any(self):
+    def any(self) -> bool:
         """Whether any tooth deviates.
 
         Returns
@@ -128,7 +131,7 @@ class ToothErrors:
         return any(np.any(a != 0) for a in (self.pinion_pitch, self.gear_pitch, self.pinion_profile,
                                             self.gear_profile))
 
-    def revolutions(self, pair):
+    def revolutions(self, pair: GearPair) -> int:
         """Pinion revolutions over which the pair's deviation repeats.
 
         Parameters
@@ -145,7 +148,7 @@ class ToothErrors:
             return 1
         return pair.z2 // math.gcd(pair.z1, pair.z2)
 
-    def deviation(self, pair, theta):
+    def deviation(self, pair: GearPair, theta: ArrayLike) -> np.ndarray:
         """Deviation e (m) of the two tooth-pair slots at pinion angles ``theta``.
 
         Parameters
@@ -181,7 +184,7 @@ class ToothErrors:
                        - self.gear_profile[g] * rel)
         return np.stack(out)
 
-    def table(self, pair, n_per_mesh, transition):
+    def table(self, pair: GearPair, n_per_mesh: int, transition: float) -> np.ndarray:
         """Slot deviations over the repeat period, smoothed like the mesh stiffness.
 
         The stiffness-weighted deviation k e of each slot is smoothed and
@@ -219,7 +222,7 @@ class ToothErrors:
         floor = 1e-9 * float(k.max())
         return np.where(ks > floor, kes / np.where(ks > floor, ks, 1.0), 0.0)
 
-    def rms_um(self):
+    def rms_um(self) -> dict[str, float]:
         """RMS of each wheel's pitch and profile deviations, um.
 
         Returns

@@ -40,10 +40,13 @@ Cambridge University Press.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import check_range
+from ._geometry import GearPair
 
 __all__ = [
     "Lubricant",
@@ -81,7 +84,7 @@ class Lubricant:
         check_range("pressure_viscosity", self.pressure_viscosity, 0.0, 1e-7, unit="1/Pa")
         check_range("roughness", self.roughness, 0.0, 5e-6, unit="m")
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The lubricant's parameters as a dict.
 
         Returns
@@ -135,7 +138,8 @@ def hertz_pressure(pair, load, radius):
     return np.sqrt(w * _reduced_modulus(pair) / (np.pi * radius))
 
 
-def xu_friction_coefficient(pair, s, omega1, load, lubricant):
+def xu_friction_coefficient(pair: GearPair, s: np.ndarray, omega1: float | np.ndarray, load: np.ndarray,
+                            lubricant: Lubricant) -> np.ndarray:
     """Friction coefficient of Xu et al. (2007) at contact positions ``s``.
 
     Parameters
@@ -183,7 +187,8 @@ def film_thickness(pair, s, omega1, load, lubricant):
         return 2.65 * radius * u**0.70 * g**0.54 * w**-0.13
 
 
-def squeeze_film_damping(pair, s, omega1, load, lubricant):
+def squeeze_film_damping(pair: GearPair, s: ArrayLike, omega1: float | ArrayLike, load: float | ArrayLike,
+                         lubricant: Lubricant) -> np.ndarray:
     """Normal squeeze-film damping of one tooth pair, c = 3 sqrt(2) pi eta b (R / h)^1.5, N s/m.
 
     The isoviscous film between a rigid cylinder (the effective radius R) and

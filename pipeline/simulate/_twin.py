@@ -13,6 +13,8 @@ import json
 import numbers
 from collections.abc import Mapping
 from pathlib import Path
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -108,8 +110,9 @@ def _load_seed(seed, load):
     return int(np.random.SeedSequence([seed, load]).generate_state(1, np.uint32)[0])
 
 
-def simulate_gfd_twin(*, loads=GFD_TWIN_LOADS, repetitions=3, n_samples=4300, seed=0, config=None,
-                      slip=True, progress=False):
+def simulate_gfd_twin(*, loads: int | Sequence[int] = GFD_TWIN_LOADS, repetitions: int = 3, n_samples: int = 4300,
+                      seed: int = 0, config: dict[str, Any] | None = None, slip: bool = True,
+                      progress: bool = False) -> SignalBatch:
     """Simulate the GFD gearbox, healthy and with a broken pinion tooth, at GFD load levels.
 
     The configuration is ``gfd_twin.json`` (an ordinary generator
