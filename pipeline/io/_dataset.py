@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .._validation import DataFormatError
 from ._validate import validate_manifest, validate_meta, validate_speed, validate_tach
@@ -83,16 +84,16 @@ class SignalBatch:
         self.validate()
 
     @property
-    def n_signals(self):
+    def n_signals(self) -> int:
         """Number of signals (rows of ``meta``)."""
         return self.signals.shape[0]
 
     @property
-    def n_samples(self):
+    def n_samples(self) -> int:
         """Samples per signal."""
         return self.signals.shape[-1]
 
-    def validate(self, source="SignalBatch"):
+    def validate(self, source: str = "SignalBatch") -> None:
         """Check shapes, dtypes and required columns; raise naming what is wrong.
 
         Parameters
@@ -139,7 +140,7 @@ class SignalBatch:
         if self.tach is not None and len(self.tach) != sig.shape[0]:
             raise DataFormatError(f"{source}: 'tach' has {len(self.tach)} entries for {sig.shape[0]} signals.")
 
-    def subset(self, index):
+    def subset(self, index: ArrayLike) -> SignalBatch:
         """Return the batch restricted to the signals at integer positions ``index``.
 
         Parameters
@@ -216,7 +217,7 @@ def _is_dataset(path):
     return (Path(path) / "manifest.json").is_file()
 
 
-def check_dataset_target(path, overwrite=False, *, option="--out"):
+def check_dataset_target(path: str | Path, overwrite: bool = False, *, option: str = "--out") -> Path:
     """Refuse ``path`` as a dataset output before any work (see :func:`check_folder_target`).
 
     A non-folder at ``path`` is refused even with ``overwrite``, and so is a
@@ -244,7 +245,7 @@ def check_dataset_target(path, overwrite=False, *, option="--out"):
     return check_folder_target(path, overwrite, option=option, kind="dataset", is_kind=_is_dataset)
 
 
-def write_dataset(batch, path, *, overwrite=False):
+def write_dataset(batch: SignalBatch, path: str | Path, *, overwrite: bool = False) -> Path:
     """Write ``batch`` to the directory ``path`` atomically.
 
     The files go to a temporary sibling directory first, which is moved to
@@ -304,7 +305,7 @@ def _json_default(obj):
     raise TypeError(f"Object of type {type(obj).__name__} is not JSON serialisable")
 
 
-def load_dataset(path, *, mmap=True):
+def load_dataset(path: str | Path, *, mmap: bool = True) -> SignalBatch:
     """Load a dataset directory written by :func:`write_dataset`.
 
     Parameters

@@ -17,6 +17,7 @@ from __future__ import annotations
 import re
 import warnings
 from pathlib import Path
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -40,8 +41,9 @@ _FILE_RE = re.compile(r"^(?P<kind>[hb])30hz(?P<load>\d+)\.csv(?:\.gz)?$")
 _KINDS = {"h": ("healthy", 0), "b": ("broken_tooth", 1)}
 
 
-def estimate_samples_per_rev(x, *, teeth=GFD_INPUT_TEETH, nominal=GFD_SAMPLES_PER_REV_NOMINAL,
-                             harmonics=(1, 2, 3, 4), tolerance=0.015):
+def estimate_samples_per_rev(x: np.ndarray, *, teeth: int = GFD_INPUT_TEETH,
+                             nominal: float = GFD_SAMPLES_PER_REV_NOMINAL, harmonics: tuple[int, ...] = (1, 2, 3, 4),
+                             tolerance: float = 0.015) -> float:
     """Estimate samples per shaft revolution from the gear-mesh peaks.
 
     Parameters
@@ -155,8 +157,9 @@ def _one(path, kind, load, channels, fs):
     return data, meta
 
 
-def read_gfd(root, *, fs, channels=("a1",), loads=None, faults=("healthy", "broken_tooth"),
-             window=None, hop=None, progress=False):
+def read_gfd(root: str | Path, *, fs: float | None, channels: str | Sequence[str] = ("a1",),
+             loads: Sequence[int] | None = None, faults: Sequence[str] = ("healthy", "broken_tooth"),
+             window: int | None = None, hop: int | None = None, progress: bool = False) -> SignalBatch:
     """Read the GFD recordings into one :class:`SignalBatch`.
 
     Parameters
@@ -268,8 +271,10 @@ def read_gfd(root, *, fs, channels=("a1",), loads=None, faults=("healthy", "brok
     return concat_batches([batch_of(d, m, n) for d, m in rows])
 
 
-def import_gfd(root, out_dir, *, fs, channels=("a1",), loads=None, faults=("healthy", "broken_tooth"),
-               window=None, hop=None, overwrite=False, progress=False):
+def import_gfd(root: str | Path, out_dir: str | Path, *, fs: float | None, channels: str | Sequence[str] = ("a1",),
+               loads: Sequence[int] | None = None, faults: Sequence[str] = ("healthy", "broken_tooth"),
+               window: int | None = None, hop: int | None = None, overwrite: bool = False,
+               progress: bool = False) -> Path:
     """Import the GFD recordings into a gearpipe dataset directory.
 
     Parameters

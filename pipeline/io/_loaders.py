@@ -539,8 +539,10 @@ def _progress(iterable, enabled, desc, total=None):
 # ----------------------------------------------------------------------- entry
 
 
-def read_signal(path, *, column=None, variable=None, fs=None, header="infer", sep=",",
-                time_axis=None, fs_variable=None):
+def read_signal(path: str | Path, *, column: str | int | list[str | int] | None = None,
+                variable: str | list[str] | None = None, fs: float | None = None, header: str | bool = "infer",
+                sep: str = ",", time_axis: int | None = None,
+                fs_variable: str | None = None) -> tuple[np.ndarray, float | None, list[str]]:
     """Read one recorded vibration file.
 
     Parameters

@@ -58,6 +58,7 @@ import math
 import numbers
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -174,7 +175,7 @@ class _Row:
         return v.strip() if isinstance(v, str) else v
 
 
-def read_manifest(manifest_path):
+def read_manifest(manifest_path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     """Read a recorded-dataset manifest (``.json`` or ``.csv``).
 
     Parameters
@@ -452,7 +453,8 @@ def _agree(items, key, what):
             )
 
 
-def read_recorded(manifest_path, *, fs=None, window=None, hop=None, progress=False):
+def read_recorded(manifest_path: str | Path, *, fs: float | None = None, window: int | None = None,
+                  hop: int | None = None, progress: bool = False) -> SignalBatch:
     """Read the files listed in a manifest into one :class:`SignalBatch`.
 
     Parameters
@@ -560,8 +562,9 @@ def read_recorded(manifest_path, *, fs=None, window=None, hop=None, progress=Fal
     return batch
 
 
-def import_recorded(manifest_path, out_dir, *, fs=None, window=None, hop=None, overwrite=False,
-                    progress=False):
+def import_recorded(manifest_path: str | Path, out_dir: str | Path, *, fs: float | None = None,
+                    window: int | None = None, hop: int | None = None, overwrite: bool = False,
+                    progress: bool = False) -> Path:
     """Import a recorded dataset described by a manifest into the gearpipe format.
 
     Parameters

@@ -58,7 +58,7 @@ def _jsonable(obj):
     return json.loads(json.dumps(obj, default=repr))
 
 
-def write_table(df, path, *, overwrite=False):
+def write_table(df: pd.DataFrame, path: str | Path, *, overwrite: bool = False) -> Path:
     """Write ``df`` to ``path`` (Parquet or CSV by extension) atomically.
 
     The table goes to a temporary file in the target directory, which is
@@ -148,7 +148,7 @@ def _read_sidecar(path):
     return attrs
 
 
-def read_table(path):
+def read_table(path: str | Path) -> pd.DataFrame:
     """Read a feature table written by :func:`write_table` (Parquet or CSV).
 
     Parameters

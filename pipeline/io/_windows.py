@@ -7,8 +7,12 @@ whole recordings (``meta['recording_id']``) and checks the result.
 """
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
+from typing import Any
+
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, ensure_int
 from ._dataset import SignalBatch
@@ -31,7 +35,7 @@ def _n_windows(n_samples, length, hop):
     return 0 if n_samples < length else 1 + (n_samples - length) // hop
 
 
-def window_batch(batch, length, hop=None):
+def window_batch(batch: SignalBatch, length: int, hop: int | None = None) -> SignalBatch:
     """Cut every signal of a batch into fixed-length windows.
 
     Parameters
@@ -135,7 +139,7 @@ def window_batch(batch, length, hop=None):
                        channels=list(batch.channels), units=dict(batch.units), info=info)
 
 
-def concat_batches(batches):
+def concat_batches(batches: Sequence[SignalBatch]) -> SignalBatch:
     """Stack batches with equal signal length, fs, channels and units into one.
 
     Parameters
@@ -244,7 +248,7 @@ def _per_recording(rec, labels, name):
     return first["rec"].to_numpy(), first["lab"].to_numpy()
 
 
-def check_recording_split(meta, train_idx, test_idx):
+def check_recording_split(meta: pd.DataFrame, train_idx: ArrayLike, test_idx: ArrayLike) -> None:
     """Raise if any recording_id has rows on both sides of a split.
 
     Parameters
@@ -271,7 +275,9 @@ def check_recording_split(meta, train_idx, test_idx):
         )
 
 
-def split_by_recording(meta, *, test_size=0.25, random_state=None, stratify=None):
+def split_by_recording(meta: pd.DataFrame, *, test_size: float | int = 0.25,
+                       random_state: int | np.random.Generator | None = None,
+                       stratify: str | list[str] | ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Split rows into train and test so that each recording lies on one side.
 
     Parameters
@@ -344,7 +350,8 @@ def split_by_recording(meta, *, test_size=0.25, random_state=None, stratify=None
     return train_idx, test_idx
 
 
-def split_by_condition(meta, test_conditions, *, column="condition", shared="raise"):
+def split_by_condition(meta: pd.DataFrame, test_conditions: Any, *, column: str = "condition",
+                       shared: str = "raise") -> tuple[np.ndarray, np.ndarray]:
     """Hold out whole operating conditions as the test set.
 
     Parameters
@@ -407,7 +414,8 @@ def split_by_condition(meta, test_conditions, *, column="condition", shared="rai
     return train_idx, test_idx
 
 
-def leave_one_condition_out(meta, *, column="condition", shared="raise"):
+def leave_one_condition_out(meta: pd.DataFrame, *, column: str = "condition",
+                            shared: str = "raise") -> Iterator[tuple[Any, np.ndarray, np.ndarray]]:
     """Iterate over leave-one-condition-out splits.
 
     Parameters
@@ -436,7 +444,9 @@ def leave_one_condition_out(meta, *, column="condition", shared="raise"):
         yield value, train_idx, test_idx
 
 
-def group_kfold(meta, n_splits=5, *, stratify=None, shuffle=False, random_state=None):
+def group_kfold(meta: pd.DataFrame, n_splits: int = 5, *, stratify: str | list[str] | ArrayLike | None = None,
+                shuffle: bool = False,
+                random_state: int | np.random.Generator | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """K-fold cross-validation grouped by recording (scikit-learn's GroupKFold).
 
     Parameters
