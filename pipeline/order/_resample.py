@@ -3,10 +3,12 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 from scipy import signal as sps
 from scipy.interpolate import make_interp_spline
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, as_signal, check_fs, check_option, check_range, ensure_int
 from ._docs import fill_doc
@@ -80,19 +82,19 @@ def _resample_rows(x2d, angle2d, grid, spr, kind, antialias):
 
 @fill_doc
 def order_track(
-    x,
-    fs,
+    x: ArrayLike,
+    fs: float | None,
     *,
-    speed=None,
-    angle=None,
-    tach=None,
-    samples_per_rev_in=None,
-    samples_per_rev=256,
-    pulses_per_rev=1,
-    interp="cubic",
-    antialias=True,
-    whole_revs=True,
-):
+    speed: ArrayLike | None = None,
+    angle: ArrayLike | None = None,
+    tach: ArrayLike | Sequence[ArrayLike] | None = None,
+    samples_per_rev_in: float | None = None,
+    samples_per_rev: int = 256,
+    pulses_per_rev: int = 1,
+    interp: str = "cubic",
+    antialias: bool = True,
+    whole_revs: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
     """Resample a signal from uniform time to uniform input-shaft angle (computed order tracking).
 
     The shaft angle at every sample comes from exactly one of ``speed``

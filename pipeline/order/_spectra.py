@@ -5,6 +5,7 @@ import numbers
 
 import numpy as np
 from scipy import signal as sps
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, as_signal, check_range, ensure_int
 from ._docs import fill_doc
@@ -41,7 +42,8 @@ def _amplitude_spectrum(x, spr, window):
 
 
 @fill_doc
-def order_spectrum(x_angle, samples_per_rev, *, window="hann"):
+def order_spectrum(x_angle: ArrayLike, samples_per_rev: float, *,
+                   window: str | tuple = "hann") -> tuple[np.ndarray, np.ndarray]:
     """Amplitude spectrum of an angle-domain signal, against order.
 
     Parameters
@@ -85,7 +87,8 @@ def order_spectrum(x_angle, samples_per_rev, *, window="hann"):
 
 
 @fill_doc
-def envelope_order_spectrum(x_angle, samples_per_rev, *, band=None, window="hann", filter_order=4):
+def envelope_order_spectrum(x_angle: ArrayLike, samples_per_rev: float, *, band: tuple[float, float] | None = None,
+                            window: str | tuple = "hann", filter_order: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Order spectrum of the Hilbert envelope, optionally of an order band only.
 
     The signal is band-pass filtered in the order domain (zero-phase
@@ -168,7 +171,8 @@ def envelope_order_spectrum(x_angle, samples_per_rev, *, band=None, window="hann
 
 
 @fill_doc
-def time_synchronous_average(x_angle, samples_per_rev, *, n_revs=None):
+def time_synchronous_average(x_angle: ArrayLike, samples_per_rev: int, *,
+                             n_revs: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Average an angle-domain signal over whole revolutions (time-synchronous average).
 
     Components locked to the shaft (its orders, e.g. the mesh and its

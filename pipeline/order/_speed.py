@@ -6,11 +6,13 @@ and angle is always the cumulative input-shaft angle in revolutions.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 from scipy import signal as sps
 from scipy.integrate import cumulative_trapezoid
 from scipy.interpolate import CubicSpline, PchipInterpolator
+from numpy.typing import ArrayLike
 
 from .._validation import (
     ParameterError,
@@ -118,7 +120,8 @@ def _tach_speed_interp(p, ppr):
 
 
 @fill_doc
-def speed_from_tach(tach_times, t, *, pulses_per_rev=1):
+def speed_from_tach(tach_times: ArrayLike | Sequence[ArrayLike], t: ArrayLike, *,
+                    pulses_per_rev: int = 1) -> np.ndarray:
     """Input-shaft speed at the sample times, from tach pulse times.
 
     Each pulse interval gives the mean speed ``1 / (pulses_per_rev * dt)``
@@ -233,7 +236,8 @@ def _angle_from_tach(tach_times, t, pulses_per_rev, method, stacklevel):
 
 
 @fill_doc
-def angle_from_tach(tach_times, t, *, pulses_per_rev=1, method="cubic"):
+def angle_from_tach(tach_times: ArrayLike | Sequence[ArrayLike], t: ArrayLike, *, pulses_per_rev: int = 1,
+                    method: str = "cubic") -> np.ndarray:
     """Cumulative input-shaft angle at the sample times, from tach pulse times.
 
     The angle is exactly ``k / pulses_per_rev`` revolutions at pulse ``k``
@@ -296,7 +300,7 @@ def angle_from_tach(tach_times, t, *, pulses_per_rev=1, method="cubic"):
 # speed channel
 # ----------------------------------------------------------------------------
 @fill_doc
-def angle_from_speed(speed_hz, fs, *, initial_angle=0.0):
+def angle_from_speed(speed_hz: ArrayLike, fs: float, *, initial_angle: float = 0.0) -> np.ndarray:
     """Cumulative input-shaft angle from a per-sample speed, by trapezoidal integration.
 
     Parameters
@@ -508,20 +512,20 @@ def _refine_speed(x_row, fs, s, order, n_harmonics, refine_revs):
 
 @fill_doc
 def estimate_speed(
-    x,
-    fs,
+    x: ArrayLike,
+    fs: float,
     *,
-    order,
-    speed_range,
-    nperseg=None,
-    noverlap=None,
-    zero_pad=2,
-    n_harmonics=1,
-    penalty=0.1,
-    refine=2,
-    refine_revs=6.0,
-    window="hann",
-):
+    order: float,
+    speed_range: tuple[float, float],
+    nperseg: int | None = None,
+    noverlap: int | None = None,
+    zero_pad: int = 2,
+    n_harmonics: int = 1,
+    penalty: float = 0.1,
+    refine: int = 2,
+    refine_revs: float = 6.0,
+    window: str | tuple = "hann",
+) -> np.ndarray:
     """Tacholess input-shaft speed from the ridge of a known order (e.g. the mesh order).
 
     Two stages, after [1]_ and [2]_:

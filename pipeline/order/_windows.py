@@ -12,6 +12,7 @@ import numpy as np
 from .._validation import ParameterError, check_option, ensure_int
 from ._resample import order_track
 from ._speed import angle_from_speed, angle_from_tach, estimate_speed, speed_from_tach
+from ..io._dataset import SignalBatch
 
 __all__ = ["angle_windows"]
 
@@ -74,8 +75,9 @@ def _track_one(batch, i, source, samples_per_rev, mesh_order, speed_range):
     return xa, np.interp(ang, angle_from_speed(speed, fs), speed)
 
 
-def angle_windows(batch, revs, *, hop=None, samples_per_rev=256, speed_source="auto", edge_revs=1,
-                  mesh_order=None, speed_range=None):
+def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samples_per_rev: int = 256,
+                  speed_source: str = "auto", edge_revs: int = 1, mesh_order: float | None = None,
+                  speed_range: tuple[float, float] | None = None) -> SignalBatch:
     """Order-track every signal of a batch and cut it into windows of whole revolutions.
 
     Parameters
