@@ -24,10 +24,13 @@ rounding):
 from __future__ import annotations
 
 from importlib import metadata
+from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
+from numpy.typing import ArrayLike
+import pywt
 
 from .._validation import (
     ParameterError,
@@ -80,7 +83,7 @@ def _check_n_components(n_components, method):
     return n_components
 
 
-def min_length(method, n_components=4):
+def min_length(method: str, n_components: int = 4) -> int:
     """Shortest signal, in samples, that ``method`` accepts.
 
     Parameters
@@ -166,7 +169,8 @@ _RULE_DOC = """
 """
 
 
-def decompose(x, method, *, n_components=4, random_state=None, backend="numba", **options):
+def decompose(x: ArrayLike, method: str, *, n_components: int = 4,
+              random_state: int | np.random.Generator | None = None, backend: str = "numba", **options) -> np.ndarray:
     """Decompose signals into a fixed number of components that sum to the signal.
 
     Parameters
@@ -291,7 +295,7 @@ decompose.__doc__ = decompose.__doc__.replace("{rule}", _RULE_DOC.strip())
 
 
 # ---------------------------------------------------------------- per-method functions
-def emd(x, *, n_components=4, backend="numba"):
+def emd(x: ArrayLike, *, n_components: int = 4, backend: str = "numba") -> np.ndarray:
     """Empirical mode decomposition with a fixed number of components.
 
     Parameters
@@ -319,7 +323,8 @@ def emd(x, *, n_components=4, backend="numba"):
     return decompose(x, "emd", n_components=n_components, backend=backend)
 
 
-def eemd(x, *, n_components=4, trials=50, noise_width=0.05, random_state=None, backend="numba"):
+def eemd(x: ArrayLike, *, n_components: int = 4, trials: int = 50, noise_width: float = 0.05,
+         random_state: int | np.random.Generator | None = None, backend: str = "numba") -> np.ndarray:
     """Ensemble empirical mode decomposition with a fixed number of components.
 
     Parameters
@@ -354,7 +359,8 @@ def eemd(x, *, n_components=4, trials=50, noise_width=0.05, random_state=None, b
                      backend=backend, trials=trials, noise_width=noise_width)
 
 
-def ceemdan(x, *, n_components=4, trials=50, epsilon=0.005, random_state=None, backend="numba"):
+def ceemdan(x: ArrayLike, *, n_components: int = 4, trials: int = 50, epsilon: float = 0.005,
+            random_state: int | np.random.Generator | None = None, backend: str = "numba") -> np.ndarray:
     """CEEMDAN with a fixed number of components.
 
     Parameters
@@ -391,7 +397,8 @@ def ceemdan(x, *, n_components=4, trials=50, epsilon=0.005, random_state=None, b
                      backend=backend, trials=trials, epsilon=epsilon)
 
 
-def wavelet_packet(x, *, n_components=4, wavelet="db4", mode="symmetric"):
+def wavelet_packet(x: ArrayLike, *, n_components: int = 4, wavelet: str | pywt.Wavelet = "db4",
+                   mode: str = "symmetric") -> np.ndarray:
     """Wavelet-packet band components, highest band first.
 
     Parameters
@@ -423,7 +430,7 @@ def wavelet_packet(x, *, n_components=4, wavelet="db4", mode="symmetric"):
     return decompose(x, "wpt", n_components=n_components, wavelet=wavelet, mode=mode)
 
 
-def decomposition_config(method, *, n_components=4, backend="numba", **options):
+def decomposition_config(method: str, *, n_components: int = 4, backend: str = "numba", **options) -> dict[str, Any]:
     """Everything that determines a decomposition, for a run manifest.
 
     Parameters
@@ -535,8 +542,9 @@ class Decomposer(TransformerMixin, BaseEstimator):
     True
     """
 
-    def __init__(self, method="emd", n_components=4, random_state=None, method_options=None,
-                 backend="numba"):
+    def __init__(self, method: str = "emd", n_components: int = 4,
+                 random_state: int | np.random.Generator | None = None, method_options: dict[str, Any] | None = None,
+                 backend: str = "numba") -> None:
         self.method = method
         self.n_components = n_components
         self.random_state = random_state
@@ -553,14 +561,14 @@ class Decomposer(TransformerMixin, BaseEstimator):
             validate_type("method_options", options, dict, "dict or None")
         return n_components, _resolve_options(self.method, dict(options or {}))
 
-    def fit(self, X, y=None):
+    def fit(self, X: ArrayLike, y: ArrayLike | None = None) -> Decomposer:
         """Validate the parameters and record the signal length.
 
         Parameters
         ----------
         X : array_like of shape (n_signals, n_times)
             Training signals.
-        y : None
+        y : array_like or None, default=None
             Ignored.
 
         Returns
@@ -576,7 +584,7 @@ class Decomposer(TransformerMixin, BaseEstimator):
         self.seed_ = library_seed(self.random_state) if stochastic else None
         return self
 
-    def transform(self, X):
+    def transform(self, X: ArrayLike) -> np.ndarray:
         """Decompose each signal and flatten the components.
 
         Parameters
@@ -595,7 +603,7 @@ class Decomposer(TransformerMixin, BaseEstimator):
         comps = _run(X, self.method, self.n_components_, self.seed_, self.options_, self.backend)
         return np.ascontiguousarray(comps.transpose(1, 0, 2)).reshape(X.shape[0], -1)
 
-    def unflatten(self, Xt):
+    def unflatten(self, Xt: ArrayLike) -> np.ndarray:
         """Reshape ``transform`` output to (n_signals, n_components, n_times).
 
         Parameters
@@ -617,7 +625,7 @@ class Decomposer(TransformerMixin, BaseEstimator):
             )
         return Xt.reshape(Xt.shape[0], self.n_components_, self.n_features_in_)
 
-    def inverse_transform(self, Xt):
+    def inverse_transform(self, Xt: ArrayLike) -> np.ndarray:
         """Sum the components back into signals.
 
         Parameters

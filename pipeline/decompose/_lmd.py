@@ -41,6 +41,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import as_signal, check_range, ensure_int
 from ._common import check_min_length
@@ -185,7 +186,7 @@ def _lmd_1d(x, max_pfs, max_iter, tol):
     return pfs, envs, fms
 
 
-def lmd(x, *, max_pfs=None, max_iter=30, tol=0.01):
+def lmd(x: ArrayLike, *, max_pfs: int | None = None, max_iter: int = 30, tol: float = 0.01) -> LMDResult:
     """Local mean decomposition of signals into product functions.
 
     Each product function (PF) is an envelope times a purely
