@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin
 from .._sklearn import Interval, fit_context as _fit_context
 from sklearn.utils.validation import FLOAT_DTYPES, check_is_fitted, validate_data
+from numpy.typing import ArrayLike
 
 from .._parallel import connect as _connect
 from .._parallel import fork_is_safe as _fork_is_safe
@@ -27,6 +29,7 @@ from ..decompose import METHODS
 from ._docs import fill_doc
 from ._spectral import _MIN_SPECTRAL_SAMPLES, DEFAULT_WINDOW
 from ._vector import CONDITION_COLUMNS, FEATURE_NAMES, N_FEATURES, _feature_kernel
+from ..io._dataset import SignalBatch
 
 __all__ = ["METHODS", "FeatureExtractor", "extract_features", "FeatureExtractionError"]
 
@@ -299,19 +302,19 @@ def _extract_array(signals, *, method, n_components, entropy, n_jobs, client, pr
 
 @fill_doc
 def extract_features(
-    data,
+    data: SignalBatch | ArrayLike,
     *,
-    method="emd",
-    n_components=4,
-    random_state=0,
-    n_jobs=1,
-    client=None,
-    progress=True,
-    chunk_size=None,
-    channel=None,
-    decompose_options=None,
-    signal_offset=0,
-):
+    method: str = "emd",
+    n_components: int = 4,
+    random_state: int | np.random.Generator | None = 0,
+    n_jobs: int | None = 1,
+    client: Any = None,
+    progress: bool = True,
+    chunk_size: int | None = None,
+    channel: str | int | None = None,
+    decompose_options: dict[str, Any] | None = None,
+    signal_offset: int = 0,
+) -> pd.DataFrame:
     """Decompose every signal and compute its 20 features.
 
     Parameters
@@ -501,14 +504,14 @@ class FeatureExtractor(TransformerMixin, BaseEstimator):
 
     def __init__(
         self,
-        method="emd",
-        n_components=4,
-        random_state=0,
-        n_jobs=1,
-        chunk_size=None,
-        decompose_options=None,
-        progress=False,
-    ):
+        method: str = "emd",
+        n_components: int = 4,
+        random_state: int | np.random.Generator | None = 0,
+        n_jobs: int | None = 1,
+        chunk_size: int | None = None,
+        decompose_options: dict[str, Any] | None = None,
+        progress: bool = False,
+    ) -> None:
         self.method = method
         self.n_components = n_components
         self.random_state = random_state
@@ -527,14 +530,14 @@ class FeatureExtractor(TransformerMixin, BaseEstimator):
         return X, (method, n_components, n_jobs, chunk_size, options)
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y=None):
+    def fit(self, X: ArrayLike, y: ArrayLike | None = None) -> FeatureExtractor:
         """Validate the parameters and record the signal length.
 
         Parameters
         ----------
         X : array_like of shape (n_signals, n_times)
             Signals.
-        y : None
+        y : array_like or None, default=None
             Ignored.
 
         Returns
@@ -545,7 +548,7 @@ class FeatureExtractor(TransformerMixin, BaseEstimator):
         self._validated(X, reset=True)
         return self
 
-    def transform(self, X):
+    def transform(self, X: ArrayLike) -> np.ndarray:
         """Decompose each signal and compute its 20 features.
 
         Parameters
@@ -574,12 +577,12 @@ class FeatureExtractor(TransformerMixin, BaseEstimator):
             desc=f"features ({method})",
         )
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features: ArrayLike | None = None) -> np.ndarray:
         """Names of the 20 output features.
 
         Parameters
         ----------
-        input_features : None
+        input_features : array_like of str or None, default=None
             Ignored (the names do not depend on the input).
 
         Returns

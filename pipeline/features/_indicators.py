@@ -35,8 +35,10 @@ Indicators feed scalers and classifiers, so they stay finite:
 from __future__ import annotations
 
 import numbers
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, as_signal, check_range, ensure_int
 from ._docs import fill_doc
@@ -217,7 +219,8 @@ def _out(values, dtype):
 
 
 @fill_doc
-def tsa_components(tsa, z, *, n_sidebands=1, axis=-1):
+def tsa_components(tsa: ArrayLike, z: int, *, n_sidebands: int = 1,
+                   axis: int = -1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Regular, difference and residual signals of a time-synchronous average.
 
     Parameters
@@ -286,7 +289,7 @@ def tsa_components(tsa, z, *, n_sidebands=1, axis=-1):
 
 
 @fill_doc
-def reference_variances(tsa, z, *, band=None, axis=-1):
+def reference_variances(tsa: ArrayLike, z: int, *, band: int | None = None, axis: int = -1) -> np.ndarray:
     """Per-record variances of the residual and of the mesh-band envelope (NA4 / NB4 denominators).
 
     Average them over the records that define "normal" (the healthy
@@ -334,8 +337,9 @@ def reference_variances(tsa, z, *, band=None, axis=-1):
 
 
 @fill_doc
-def gear_indicators(tsa, z, *, reference_variance=None, band=None, n_sidebands=1,
-                    floor=_DEFAULT_FLOOR, axis=-1):
+def gear_indicators(tsa: ArrayLike, z: int, *, reference_variance: str | ArrayLike | None = None,
+                    band: int | None = None, n_sidebands: int = 1, floor: float = _DEFAULT_FLOOR,
+                    axis: int = -1) -> np.ndarray:
     """FM0, FM4, M6A, M8A, NA4, NB4, energy ratio, sideband level factor and sideband index.
 
     With ``x`` the TSA, ``A(k)`` the amplitude of shaft order ``k`` in it,
@@ -527,7 +531,8 @@ def _check_orders(name, values, low, high):
     return tuple(out)
 
 
-def sideband_ratio_names(harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3)):
+def sideband_ratio_names(harmonics: Sequence[int] = (1, 2, 3, 4),
+                         sidebands: Sequence[int] = (1, 2, 3)) -> tuple[str, ...]:
     """Column names of :func:`sideband_ratios`: ``'log_sbr_h{k}_s{s}'``, harmonic-major.
 
     Parameters
@@ -552,7 +557,8 @@ def sideband_ratio_names(harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3)):
 
 
 @fill_doc
-def sideband_ratios(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3), floor=_DEFAULT_FLOOR, axis=-1):
+def sideband_ratios(tsa: ArrayLike, z: int, *, harmonics: Sequence[int] = (1, 2, 3, 4),
+                    sidebands: Sequence[int] = (1, 2, 3), floor: float = _DEFAULT_FLOOR, axis: int = -1) -> np.ndarray:
     """Log sideband-to-mesh ratios of the mesh harmonics of a TSA.
 
     ``log10((A(k z - s) + A(k z + s)) / A(k z))`` for each harmonic ``k`` and
@@ -652,8 +658,10 @@ def sideband_ratios(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3), floo
 
 
 @fill_doc
-def indicator_features(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3), reference_variance=None,
-                       band=None, n_sidebands=1, floor=_DEFAULT_FLOOR, axis=-1):
+def indicator_features(tsa: ArrayLike, z: int, *, harmonics: Sequence[int] = (1, 2, 3, 4),
+                       sidebands: Sequence[int] = (1, 2, 3), reference_variance: str | ArrayLike | None = None,
+                       band: int | None = None, n_sidebands: int = 1, floor: float = _DEFAULT_FLOOR,
+                       axis: int = -1) -> tuple[np.ndarray, tuple[str, ...]]:
     """The indicator family of a TSA in one table: :func:`gear_indicators` then :func:`sideband_ratios`.
 
     Parameters
@@ -702,7 +710,7 @@ def indicator_features(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3), r
     return np.concatenate([ind, sbr], axis=-1), INDICATOR_NAMES + sideband_ratio_names(harmonics, sidebands)
 
 
-def mean_sideband_ratio_names(sidebands=(1, 2, 3)):
+def mean_sideband_ratio_names(sidebands: Sequence[int] = (1, 2, 3)) -> tuple[str, ...]:
     """Column names of :func:`mean_sideband_ratios`: ``'log_sbr_mean_s{s}'`` then ``'log_sbr_mean'``.
 
     Parameters
@@ -724,7 +732,9 @@ def mean_sideband_ratio_names(sidebands=(1, 2, 3)):
 
 
 @fill_doc
-def mean_sideband_ratios(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3), floor=_DEFAULT_FLOOR, axis=-1):
+def mean_sideband_ratios(tsa: ArrayLike, z: int, *, harmonics: Sequence[int] = (1, 2, 3, 4),
+                         sidebands: Sequence[int] = (1, 2, 3), floor: float = _DEFAULT_FLOOR,
+                         axis: int = -1) -> np.ndarray:
     """Log sideband-to-mesh ratios averaged over the mesh harmonics.
 
     For each sideband spacing ``s``, the mean over the harmonics ``k`` of
@@ -775,7 +785,7 @@ def mean_sideband_ratios(tsa, z, *, harmonics=(1, 2, 3, 4), sidebands=(1, 2, 3),
     return np.moveaxis(out, 0, -1).astype(np.result_type(np.asarray(tsa).dtype, np.float32), copy=False)
 
 
-def mesh_level_names(harmonics=(1, 2, 3, 4)):
+def mesh_level_names(harmonics: Sequence[int] = (1, 2, 3, 4)) -> tuple[str, ...]:
     """Column names of :func:`mesh_harmonic_levels`: ``'mesh_level_h{k}'``.
 
     Parameters
@@ -797,7 +807,8 @@ def mesh_level_names(harmonics=(1, 2, 3, 4)):
 
 
 @fill_doc
-def mesh_harmonic_levels(tsa, z, *, harmonics=(1, 2, 3, 4), floor=_DEFAULT_FLOOR, axis=-1):
+def mesh_harmonic_levels(tsa: ArrayLike, z: int, *, harmonics: Sequence[int] = (1, 2, 3, 4),
+                         floor: float = _DEFAULT_FLOOR, axis: int = -1) -> np.ndarray:
     """Level of each mesh harmonic of a TSA relative to the TSA's RMS, in decades.
 
     ``log10(A(k z) / rms(x - mean x))`` for each harmonic ``k``, ``A`` the
@@ -864,7 +875,7 @@ def mesh_harmonic_levels(tsa, z, *, harmonics=(1, 2, 3, 4), floor=_DEFAULT_FLOOR
     return _out(out, dtype)
 
 
-def envelope_band_names(orders):
+def envelope_band_names(orders: Sequence[float]) -> tuple[str, ...]:
     """Column names of :func:`envelope_order_bands`: ``'env_o{order:g}'``.
 
     Parameters
@@ -887,7 +898,9 @@ def envelope_band_names(orders):
 
 
 @fill_doc
-def envelope_order_bands(x_angle, samples_per_rev, orders, *, half_width=0.5, band=None, axis=-1):
+def envelope_order_bands(x_angle: ArrayLike, samples_per_rev: float, orders: Sequence[float], *,
+                         half_width: float = 0.5, band: tuple[float, float] | None = None,
+                         axis: int = -1) -> np.ndarray:
     """Share of the envelope's RMS in narrow bands around chosen orders (e.g. bearing defect orders).
 
     The envelope-order spectrum ``E`` of the signal (optionally band-passed

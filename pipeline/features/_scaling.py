@@ -8,12 +8,14 @@ and by default leave the values unclipped.
 from __future__ import annotations
 
 from numbers import Real
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
 from .._sklearn import Interval, fit_context as _fit_context
 from sklearn.utils.validation import FLOAT_DTYPES, check_is_fitted, validate_data
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, _suggest
 from ._docs import fill_doc
@@ -92,7 +94,7 @@ class UnitRangeScaler(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         "tol": [Interval(Real, 0, None, closed="left")],
     }
 
-    def __init__(self, *, clip=False, tol=1e-9):
+    def __init__(self, *, clip: bool = False, tol: float = 1e-9) -> None:
         self.clip = clip
         self.tol = tol
 
@@ -102,14 +104,14 @@ class UnitRangeScaler(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         return [f"x{i}" for i in range(self.n_features_in_)]
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y=None):
+    def fit(self, X: ArrayLike | pd.DataFrame, y: ArrayLike | None = None) -> UnitRangeScaler:
         """Learn the per-feature minimum and maximum of the training data.
 
         Parameters
         ----------
         X : array_like or DataFrame of shape (n_samples, n_features)
             Training data; finite.
-        y : None
+        y : array_like or None, default=None
             Ignored.
 
         Returns
@@ -186,7 +188,7 @@ class UnitRangeScaler(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
             np.clip(Xt, 0.0, 1.0, out=Xt)
         return Xt
 
-    def transform(self, X):
+    def transform(self, X: ArrayLike | pd.DataFrame) -> np.ndarray:
         """Scale ``X`` by the fitted range; warn when values fall outside [0, 1].
 
         Parameters
@@ -213,7 +215,7 @@ class UnitRangeScaler(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         """
         return self._transform(X, f"{type(self).__name__}.transform")
 
-    def out_of_range_report(self, X):
+    def out_of_range_report(self, X: ArrayLike | pd.DataFrame) -> pd.DataFrame:
         """Per feature, how much of ``X`` falls outside the fitted range.
 
         Parameters
@@ -233,7 +235,7 @@ class UnitRangeScaler(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         """
         return self._report(self._scaled(X, f"{type(self).__name__}.out_of_range_report"))
 
-    def inverse_transform(self, X):
+    def inverse_transform(self, X: ArrayLike) -> np.ndarray:
         """Map scaled values back to the units of the features.
 
         Parameters
@@ -311,7 +313,8 @@ class ConditionAppender(TransformerMixin, BaseEstimator):
         "tol": [Interval(Real, 0, None, closed="left")],
     }
 
-    def __init__(self, *, feature_columns=None, condition_columns=CONDITION_COLUMNS, clip=False, tol=1e-9):
+    def __init__(self, *, feature_columns: Sequence[str] | None = None,
+                 condition_columns: Sequence[str] = CONDITION_COLUMNS, clip: bool = False, tol: float = 1e-9) -> None:
         self.feature_columns = feature_columns
         self.condition_columns = condition_columns
         self.clip = clip
@@ -346,14 +349,14 @@ class ConditionAppender(TransformerMixin, BaseEstimator):
         return sub
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y=None):
+    def fit(self, X: pd.DataFrame, y: ArrayLike | None = None) -> ConditionAppender:
         """Pick the columns and fit the scaler on them.
 
         Parameters
         ----------
         X : DataFrame of shape (n_samples, n_columns)
             Training table with at least the feature and condition columns.
-        y : None
+        y : array_like or None, default=None
             Ignored.
 
         Returns
@@ -375,7 +378,7 @@ class ConditionAppender(TransformerMixin, BaseEstimator):
         self.n_features_in_ = X.shape[1]
         return self
 
-    def transform(self, X):
+    def transform(self, X: pd.DataFrame) -> np.ndarray:
         """Scale the feature and condition columns of ``X``.
 
         Parameters
@@ -399,7 +402,7 @@ class ConditionAppender(TransformerMixin, BaseEstimator):
         sub = self._select(X, self.columns_, "ConditionAppender.transform")
         return self.scaler_._transform(sub, "ConditionAppender.transform")
 
-    def out_of_range_report(self, X):
+    def out_of_range_report(self, X: pd.DataFrame) -> pd.DataFrame:
         """Per column, how much of ``X`` falls outside the fitted range.
 
         Parameters
@@ -417,12 +420,12 @@ class ConditionAppender(TransformerMixin, BaseEstimator):
         sub = self._select(X, self.columns_, "ConditionAppender.out_of_range_report")
         return self.scaler_.out_of_range_report(sub)
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features: ArrayLike | None = None) -> np.ndarray:
         """Names of the output columns.
 
         Parameters
         ----------
-        input_features : None
+        input_features : array_like of str or None, default=None
             Ignored (the output columns are fixed by ``fit``).
 
         Returns

@@ -19,6 +19,7 @@ import functools
 import numpy as np
 from scipy.signal import hilbert, windows
 from scipy.special import entr
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, as_signal, check_option
 from ._docs import fill_doc
@@ -96,7 +97,7 @@ def _energy_entropy_kernel(c):
 
 
 @fill_doc
-def spectral_entropy(x, *, axis=-1, window=DEFAULT_WINDOW):
+def spectral_entropy(x: ArrayLike, *, axis: int = -1, window: str = DEFAULT_WINDOW) -> np.ndarray | float:
     r"""Normalised Shannon entropy of the amplitude spectrum of each signal.
 
     The signal's mean is removed, a periodic Hann window applied (unless
@@ -158,7 +159,7 @@ def spectral_entropy(x, *, axis=-1, window=DEFAULT_WINDOW):
 
 
 @fill_doc
-def envelope_entropy(x, *, axis=-1, window=DEFAULT_WINDOW):
+def envelope_entropy(x: ArrayLike, *, axis: int = -1, window: str = DEFAULT_WINDOW) -> np.ndarray | float:
     r"""Normalised Shannon entropy of the envelope spectrum of each signal.
 
     The envelope is the modulus of the analytic signal,
@@ -209,7 +210,7 @@ def envelope_entropy(x, *, axis=-1, window=DEFAULT_WINDOW):
 
 
 @fill_doc
-def component_energy(x, *, axis=-1):
+def component_energy(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Energy of each signal: the sum of squares, not normalised by length.
 
     .. math:: E = \sum_{n=0}^{N-1} x[n]^2
@@ -257,7 +258,7 @@ def _prepare_components(components, name="components", *, min_samples=1):
 
 
 @fill_doc
-def energy_entropy(components):
+def energy_entropy(components: ArrayLike) -> np.ndarray | float:
     r"""Normalised entropy of the energy distribution over the components.
 
     With ``E_i`` the energy (:func:`component_energy`) of component ``i`` of

@@ -13,6 +13,8 @@ raw signals (:func:`features_from_settings`).
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -30,6 +32,7 @@ from ._indicators import (
     tsa_components,
 )
 from ._vector import CONDITION_COLUMNS, FEATURE_NAMES
+from ..io._dataset import SignalBatch
 
 __all__ = ["DEFAULT_FEATURES", "FEATURE_FAMILIES", "DECOMPOSE_INPUTS", "INDICATOR_PREFIX", "feature_table", "feature_columns",
            "features_from_settings", "usable_harmonics", "family_columns"]
@@ -55,7 +58,7 @@ _USABLE = 0.4
 _STREAM_SAMPLES = 2**22
 
 
-def feature_columns(table):
+def feature_columns(table: pd.DataFrame) -> list[str]:
     """The feature columns of a feature table, in table order: the paper's 20 and the indicators present.
 
     Parameters
@@ -81,7 +84,7 @@ def feature_columns(table):
     return cols
 
 
-def family_columns(table, family):
+def family_columns(table: pd.DataFrame, family: str) -> list[str]:
     """The columns of one feature family (:data:`FEATURE_FAMILIES`) in a feature table.
 
     Parameters
@@ -118,7 +121,7 @@ def family_columns(table, family):
     return chosen
 
 
-def usable_harmonics(z, samples_per_rev, sidebands=_SIDEBANDS):
+def usable_harmonics(z: int, samples_per_rev: int, sidebands: Sequence[int] = _SIDEBANDS) -> tuple[int, ...]:
     """Mesh harmonics k whose sidebands k z +- max(sidebands) lie below the anti-alias limit.
 
     Parameters
@@ -200,10 +203,13 @@ def _decompose_input(signals, revs, spr, z, which):
     return (x.reshape(x.shape[:-1] + (revs, spr)) - remove[..., None, :]).reshape(x.shape)
 
 
-def feature_table(batch, *, features="paper", method="emd", n_components=4, random_state=0, window=None,
-                  hop=None, window_revs=None, hop_revs=None, samples_per_rev=512, speed_source="auto",
-                  gear_teeth=None, harmonics=None, decompose_input="signal", channel=None, n_jobs=1, client=None,
-                  progress=True, decompose_options=None, raw_statistics=False):
+def feature_table(batch: SignalBatch, *, features: str = "paper", method: str = "emd", n_components: int = 4,
+                  random_state: int | np.random.Generator | None = 0, window: int | None = None, hop: int | None = None,
+                  window_revs: int | None = None, hop_revs: int | None = None, samples_per_rev: int = 512,
+                  speed_source: str = "auto", gear_teeth: int | None = None, harmonics: Sequence[int] | None = None,
+                  decompose_input: str = "signal", channel: str | int | None = None, n_jobs: int | None = 1,
+                  client: Any = None, progress: bool = True, decompose_options: dict[str, Any] | None = None,
+                  raw_statistics: bool = False) -> pd.DataFrame:
     """Cut a dataset into windows and compute a feature table.
 
     Parameters
@@ -378,7 +384,8 @@ def _streamed(batch, parts, kwargs):
     return table
 
 
-def features_from_settings(batch, settings, *, n_jobs=1, progress=False):
+def features_from_settings(batch: SignalBatch, settings: dict[str, Any], *, n_jobs: int = 1,
+                           progress: bool = False) -> pd.DataFrame:
     """The feature table of ``batch`` extracted with the recorded ``settings`` of another table.
 
     ``settings`` is a table's ``attrs['features']`` (or a fitted model's copy of it).

@@ -22,6 +22,7 @@ its peak, so neither tiny nor huge amplitudes underflow or overflow.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import as_signal
 from ._docs import fill_doc
@@ -146,7 +147,7 @@ def _single(index):
 
 
 @fill_doc
-def mean_value(x, *, axis=-1):
+def mean_value(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Mean value of each signal.
 
     .. math:: \mu = \frac{1}{N} \sum_{n=0}^{N-1} x[n]
@@ -173,7 +174,7 @@ def mean_value(x, *, axis=-1):
 
 
 @fill_doc
-def standard_deviation(x, *, axis=-1):
+def standard_deviation(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Population standard deviation of each signal (``ddof=0``).
 
     .. math:: \sigma = \sqrt{\frac{1}{N} \sum_{n} (x[n] - \mu)^2}
@@ -200,7 +201,7 @@ def standard_deviation(x, *, axis=-1):
 
 
 @fill_doc
-def rms(x, *, axis=-1):
+def rms(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Root-mean-square value of each signal.
 
     .. math:: X_\mathrm{rms} = \sqrt{\frac{1}{N} \sum_{n} x[n]^2}
@@ -229,7 +230,7 @@ def rms(x, *, axis=-1):
 
 
 @fill_doc
-def sqrt_amplitude(x, *, axis=-1):
+def sqrt_amplitude(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Square-root amplitude of each signal.
 
     .. math:: X_r = \left(\frac{1}{N} \sum_{n} \sqrt{|x[n]|}\right)^2
@@ -258,7 +259,7 @@ def sqrt_amplitude(x, *, axis=-1):
 
 
 @fill_doc
-def mean_abs(x, *, axis=-1):
+def mean_abs(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Mean absolute value of each signal.
 
     .. math:: \overline{|x|} = \frac{1}{N} \sum_{n} |x[n]|
@@ -285,7 +286,7 @@ def mean_abs(x, *, axis=-1):
 
 
 @fill_doc
-def peak(x, *, axis=-1):
+def peak(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Peak value of each signal.
 
     .. math:: P = \max_n |x[n]|
@@ -312,7 +313,7 @@ def peak(x, *, axis=-1):
 
 
 @fill_doc
-def peak_to_peak(x, *, axis=-1):
+def peak_to_peak(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Peak-to-peak value of each signal.
 
     .. math:: X_\mathrm{pp} = \max_n x[n] - \min_n x[n]
@@ -339,7 +340,7 @@ def peak_to_peak(x, *, axis=-1):
 
 
 @fill_doc
-def skewness(x, *, axis=-1):
+def skewness(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Skewness of each signal (third standardised moment, biased estimator).
 
     .. math:: S = \frac{\frac{1}{N} \sum_{n} (x[n] - \mu)^3}{\sigma^3}
@@ -369,7 +370,7 @@ def skewness(x, *, axis=-1):
 
 
 @fill_doc
-def kurtosis(x, *, axis=-1):
+def kurtosis(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Kurtosis of each signal (fourth standardised moment, non-excess).
 
     .. math:: K = \frac{\frac{1}{N} \sum_{n} (x[n] - \mu)^4}{\sigma^4}
@@ -402,7 +403,7 @@ def kurtosis(x, *, axis=-1):
 
 
 @fill_doc
-def crest_factor(x, *, axis=-1):
+def crest_factor(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Crest factor of each signal: peak over RMS.
 
     .. math:: C = \frac{P}{X_\mathrm{rms}}
@@ -431,7 +432,7 @@ def crest_factor(x, *, axis=-1):
 
 
 @fill_doc
-def clearance_factor(x, *, axis=-1):
+def clearance_factor(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Clearance (margin) factor of each signal: peak over square-root amplitude.
 
     .. math:: L = \frac{P}{X_r}
@@ -460,7 +461,7 @@ def clearance_factor(x, *, axis=-1):
 
 
 @fill_doc
-def shape_factor(x, *, axis=-1):
+def shape_factor(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Shape (waveform) factor of each signal: RMS over mean absolute value.
 
     .. math:: S_f = \frac{X_\mathrm{rms}}{\overline{|x|}}
@@ -489,7 +490,7 @@ def shape_factor(x, *, axis=-1):
 
 
 @fill_doc
-def impulse_factor(x, *, axis=-1):
+def impulse_factor(x: ArrayLike, *, axis: int = -1) -> np.ndarray | float:
     r"""Impulse factor of each signal: peak over mean absolute value.
 
     .. math:: I = \frac{P}{\overline{|x|}}
@@ -518,7 +519,7 @@ def impulse_factor(x, *, axis=-1):
 
 
 @fill_doc
-def time_domain_features(x, *, axis=-1):
+def time_domain_features(x: ArrayLike, *, axis: int = -1) -> np.ndarray:
     """All 13 time-domain parameters of each signal in one pass.
 
     Parameters

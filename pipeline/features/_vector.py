@@ -7,6 +7,7 @@ all components.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._docs import fill_doc
 from ._spectral import (
@@ -54,7 +55,7 @@ def _feature_kernel(c):
 
 
 @fill_doc
-def feature_vector(components):
+def feature_vector(components: ArrayLike) -> np.ndarray:
     """The 20 features of decomposed signals.
 
     Parameters
