@@ -12,6 +12,8 @@ from __future__ import annotations
 import numbers
 import warnings
 from numbers import Integral, Real
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -20,6 +22,7 @@ from .._sklearn import Interval, StrOptions, fit_context as _fit_context
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import FLOAT_DTYPES, check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, check_range, ensure_int, validate_type
 from ..features._warnings import OutOfRangeWarning, warn_external
@@ -78,7 +81,8 @@ def _cell_mean_deviations(X, class_codes, cond_codes):
     return np.concatenate(rows, axis=0) if rows else np.empty((0, X.shape[1]))
 
 
-def nuisance_subspace(X, y, condition, *, n_components="auto", variance_threshold=0.95):
+def nuisance_subspace(X: ArrayLike, y: ArrayLike | None, condition: ArrayLike, *, n_components: int | str = "auto",
+                      variance_threshold: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The nuisance (working-condition) subspace of features by nuisance-attribute projection.
 
     For each class, the mean of the features in each operating condition
@@ -354,7 +358,8 @@ class ConditionProjection(OneToOneFeatureMixin, TransformerMixin, BaseEstimator)
         "condition_column": [None, str],
     }
 
-    def __init__(self, n_components="auto", *, variance_threshold=0.95, condition_column=None):
+    def __init__(self, n_components: int | str = "auto", *, variance_threshold: float = 0.95,
+                 condition_column: str | None = None) -> None:
         self.n_components = n_components
         self.variance_threshold = variance_threshold
         self.condition_column = condition_column
@@ -378,7 +383,8 @@ class ConditionProjection(OneToOneFeatureMixin, TransformerMixin, BaseEstimator)
         return X, condition
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y=None, condition=None):
+    def fit(self, X: ArrayLike | pd.DataFrame, y: ArrayLike | None = None,
+            condition: ArrayLike | None = None) -> ConditionProjection:
         """Learn the nuisance subspace from labelled training features.
 
         Parameters
@@ -428,7 +434,7 @@ class ConditionProjection(OneToOneFeatureMixin, TransformerMixin, BaseEstimator)
         self.classes_ = None if y is None else _labels_1d(y, "y", X.shape[0], owner)[1]
         return self
 
-    def transform(self, X):
+    def transform(self, X: ArrayLike | pd.DataFrame) -> np.ndarray:
         """Remove the nuisance subspace: ``(X - mean_) @ projection_ + mean_``.
 
         Parameters
@@ -454,8 +460,10 @@ class ConditionProjection(OneToOneFeatureMixin, TransformerMixin, BaseEstimator)
         Xt = (X - self.mean_) @ self.projection_ + self.mean_
         return Xt.astype(X.dtype, copy=False)
 
-    def diagnostics(self, X, y, condition=None, *, groups=None, cv=5, probes=PROBES, preprocessor=None,
-                    random_state=0):
+    def diagnostics(self, X: ArrayLike | pd.DataFrame, y: ArrayLike, condition: ArrayLike | None = None, *,
+                    groups: ArrayLike | None = None, cv: int | Any = 5, probes: Sequence[str] | dict[str, Any] = PROBES,
+                    preprocessor: Any | None = None,
+                    random_state: int | np.random.Generator | None = 0) -> pd.DataFrame:
         """Cross-validated accuracy of predicting condition and class, before and after projection.
 
         Runs :func:`projection_diagnostics` with a clone of this projection
@@ -568,8 +576,11 @@ def _fold(Xa, y_codes, c_codes, train, test, projection, preprocessor, probe_set
                 scores[(pname, target, stage)].append(float(est.score(B, labels[test])))
 
 
-def projection_diagnostics(X, y, condition, *, projection=None, groups=None, cv=5, probes=PROBES,
-                           preprocessor=None, random_state=0):
+def projection_diagnostics(X: ArrayLike, y: ArrayLike, condition: ArrayLike, *,
+                           projection: ConditionProjection | None = None, groups: ArrayLike | None = None,
+                           cv: int | Any = 5, probes: Sequence[str] | dict[str, Any] = PROBES,
+                           preprocessor: Any | None = None,
+                           random_state: int | np.random.Generator | None = 0) -> pd.DataFrame:
     """How well condition and class can be predicted from the features, before and after projection.
 
     For every fold of a cross-validation, on the training part: fit

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
+from numpy.typing import ArrayLike
 
 from .._validation import DataFormatError, ParameterError, check_option
 
@@ -64,12 +65,12 @@ class ConditionRegression(TransformerMixin, BaseEstimator):
     n_features_in_ : int
     """
 
-    def __init__(self, reference="within-class", healthy_label=0, ridge=1e-6):
+    def __init__(self, reference: str = "within-class", healthy_label: int | str = 0, ridge: float = 1e-6) -> None:
         self.reference = reference
         self.healthy_label = healthy_label
         self.ridge = ridge
 
-    def fit(self, X, y, *, conditions):
+    def fit(self, X: ArrayLike, y: ArrayLike, *, conditions: ArrayLike) -> ConditionRegression:
         """Fit the slopes of the features on the operating condition.
 
         Parameters
@@ -127,7 +128,7 @@ class ConditionRegression(TransformerMixin, BaseEstimator):
         self.n_features_in_ = X.shape[1]
         return self
 
-    def transform(self, X, *, conditions):
+    def transform(self, X: ArrayLike, *, conditions: ArrayLike) -> np.ndarray:
         """Remove the fitted condition trend: ``X - (C - c_mean_) @ coef_``.
 
         Parameters
@@ -175,11 +176,11 @@ class HealthyReference(TransformerMixin, BaseEstimator):
     n_features_in_ : int
     """
 
-    def __init__(self, healthy_label=0, scale=True):
+    def __init__(self, healthy_label: int | str = 0, scale: bool = True) -> None:
         self.healthy_label = healthy_label
         self.scale = scale
 
-    def fit(self, X, y, *, groups):
+    def fit(self, X: ArrayLike, y: ArrayLike, *, groups: ArrayLike) -> HealthyReference:
         """Learn each training condition's healthy mean and the pooled healthy spread.
 
         Parameters
@@ -220,7 +221,7 @@ class HealthyReference(TransformerMixin, BaseEstimator):
         self.n_features_in_ = X.shape[1]
         return self
 
-    def transform(self, X, *, groups, reference=None):
+    def transform(self, X: ArrayLike, *, groups: ArrayLike, reference: ArrayLike | None = None) -> np.ndarray:
         """Subtract each row's condition reference and divide by the healthy spread.
 
         Parameters

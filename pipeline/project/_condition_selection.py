@@ -15,13 +15,15 @@ import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
+from numpy.typing import ArrayLike
 
 from .._validation import DataFormatError, ParameterError, check_range, ensure_int
 
 __all__ = ["condition_stability", "ConditionStableSelector"]
 
 
-def condition_stability(X, y, condition, groups=None):
+def condition_stability(X: ArrayLike, y: ArrayLike, condition: ArrayLike,
+                        groups: ArrayLike | None = None) -> np.ndarray:
     """Ratio of the spread within a class (across conditions or recordings) to the spread between classes.
 
     Parameters
@@ -92,11 +94,12 @@ class ConditionStableSelector(TransformerMixin, BaseEstimator):
         The kept features (all of them when nothing could be measured).
     """
 
-    def __init__(self, max_ratio=0.5, min_features=1):
+    def __init__(self, max_ratio: float = 0.5, min_features: int = 1) -> None:
         self.max_ratio = max_ratio
         self.min_features = min_features
 
-    def fit(self, X, y=None, condition=None, groups=None):
+    def fit(self, X: ArrayLike, y: ArrayLike | None = None, condition: ArrayLike | None = None,
+            groups: ArrayLike | None = None) -> ConditionStableSelector:
         """Measure the ratios on the training features.
 
         Parameters
@@ -128,7 +131,7 @@ class ConditionStableSelector(TransformerMixin, BaseEstimator):
         self.n_features_in_ = len(self.ratio_)
         return self
 
-    def transform(self, X):
+    def transform(self, X: ArrayLike) -> np.ndarray:
         """Keep the selected columns.
 
         Parameters
