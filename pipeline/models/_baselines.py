@@ -1,6 +1,8 @@
 """One factory for every classifier of gearpipe: ELM, MLP and scikit-learn baselines."""
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .._validation import check_option, validate_type
@@ -20,7 +22,7 @@ def _sklearn_seed(random_state):
     return random_state
 
 
-def make_classifier(name, *, random_state=None, **params):
+def make_classifier(name: str, *, random_state: int | np.random.Generator | None = None, **params) -> Any:
     """An unfitted classifier by name, with gearpipe's defaults.
 
     Parameters

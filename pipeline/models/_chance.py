@@ -21,7 +21,7 @@ class NearChanceWarning(UserWarning):
     """A classifier's training accuracy stays near chance."""
 
 
-def chance_level(y_idx):
+def chance_level(y_idx: np.ndarray) -> float:
     """Accuracy of a guess without features: the larger of 1 / n_classes and the majority class's share.
 
     Parameters

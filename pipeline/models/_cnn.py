@@ -22,6 +22,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from .._sklearn import Interval, StrOptions, fit_context as _fit_context
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, column_or_1d
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, as_signal, ensure_int
 from ._chance import warn_if_near_chance
@@ -35,7 +36,7 @@ _STD_FLOOR = 1e-12
 _PREDICT_BATCH = 1024
 
 
-def wdcnn_min_length(*, first_kernel=64, first_stride=16, n_pools=5):
+def wdcnn_min_length(*, first_kernel: int = 64, first_stride: int = 16, n_pools: int = 5) -> int:
     """Shortest input accepted by a WDCNN of the given shape, in samples.
 
     The wide first convolution (padding ``(first_kernel - first_stride) // 2``)
@@ -311,24 +312,24 @@ class WDCNNClassifier(ClassifierMixin, BaseEstimator):
     def __init__(
         self,
         *,
-        normalize="window",
-        channels=(16, 32, 64, 64, 64),
-        first_kernel=64,
-        first_stride=16,
-        kernel_size=3,
-        hidden=100,
-        dropout=0.2,
-        learning_rate=3e-3,
-        weight_decay=0.0,
-        batch_size=64,
-        max_epochs=30,
-        early_stopping=True,
-        validation_fraction=0.2,
-        patience=10,
-        random_state=None,
-        n_threads=1,
-        verbose=0,
-    ):
+        normalize: str = "window",
+        channels: tuple[int, ...] = (16, 32, 64, 64, 64),
+        first_kernel: int = 64,
+        first_stride: int = 16,
+        kernel_size: int = 3,
+        hidden: int = 100,
+        dropout: float = 0.2,
+        learning_rate: float = 3e-3,
+        weight_decay: float = 0.0,
+        batch_size: int = 64,
+        max_epochs: int = 30,
+        early_stopping: bool = True,
+        validation_fraction: float = 0.2,
+        patience: int = 10,
+        random_state: int | np.random.Generator | None = None,
+        n_threads: int | None = 1,
+        verbose: int = 0,
+    ) -> None:
         self.normalize = normalize
         self.channels = channels
         self.first_kernel = first_kernel
@@ -412,7 +413,7 @@ class WDCNNClassifier(ClassifierMixin, BaseEstimator):
     # ------------------------------------------------------------ training
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, groups=None):
+    def fit(self, X: ArrayLike, y: ArrayLike, groups: ArrayLike | None = None) -> WDCNNClassifier:
         """Train the network on raw windows.
 
         Parameters
@@ -572,7 +573,7 @@ class WDCNNClassifier(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------ prediction
 
-    def predict_proba(self, X):
+    def predict_proba(self, X: ArrayLike) -> np.ndarray:
         """Class probabilities of each window.
 
         Parameters
@@ -602,7 +603,7 @@ class WDCNNClassifier(ClassifierMixin, BaseEstimator):
                    for i in range(0, Xs.shape[0], _PREDICT_BATCH)]
         return torch.cat(out).numpy().astype(np.float64)
 
-    def predict(self, X):
+    def predict(self, X: ArrayLike) -> np.ndarray:
         """Most probable class of each window.
 
         Parameters

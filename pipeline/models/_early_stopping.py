@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError
 from ..features._warnings import warn_external
@@ -81,7 +83,9 @@ def _recording_split(y_idx, groups, classes, fraction, rng):
     return mask
 
 
-def early_stopping_split(y_idx, groups, fraction, random_state, *, classes, owner):
+def early_stopping_split(y_idx: np.ndarray, groups: ArrayLike | None, fraction: float,
+                         random_state: int | np.random.Generator | None, *, classes: np.ndarray,
+                         owner: str) -> tuple[np.ndarray, np.ndarray | None, list[Any]]:
     """Training and validation row positions for early stopping.
 
     With ``groups`` (recording ids), every class with two or more

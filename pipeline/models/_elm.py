@@ -11,6 +11,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from .._sklearn import Interval, StrOptions, fit_context as _fit_context
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_range
 from ._chance import warn_if_near_chance
@@ -138,7 +139,8 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
         "random_state": [None, Interval(Integral, 0, None, closed="left"), np.random.Generator],
     }
 
-    def __init__(self, n_hidden=200, activation="sigmoid", alpha=0.1, random_state=None):
+    def __init__(self, n_hidden: int = 200, activation: str = "sigmoid", alpha: float = 0.1,
+                 random_state: int | np.random.Generator | None = None) -> None:
         self.n_hidden = n_hidden
         self.activation = activation
         self.alpha = alpha
@@ -169,7 +171,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ API
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y):
+    def fit(self, X: ArrayLike, y: ArrayLike) -> ExtremeLearningMachine:
         """Draw the hidden layer and solve the output weights.
 
         Parameters
@@ -208,7 +210,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
                             X=X)
         return self
 
-    def hidden_activations(self, X):
+    def hidden_activations(self, X: ArrayLike) -> np.ndarray:
         """The hidden-layer activations ``H = g(X W + b)``.
 
         Parameters
@@ -230,7 +232,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
         X = validate_data(self, X, reset=False, dtype=np.float64)
         return self._hidden(X) @ self.output_weights_
 
-    def decision_function(self, X):
+    def decision_function(self, X: ArrayLike) -> np.ndarray:
         """Raw outputs ``H beta``.
 
         Parameters
@@ -249,7 +251,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
             return out[:, 1] - out[:, 0]
         return out
 
-    def predict(self, X):
+    def predict(self, X: ArrayLike) -> np.ndarray:
         """Class of the largest output.
 
         Parameters
@@ -265,7 +267,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
         scores = self._outputs(X)
         return self.classes_[np.argmax(scores, axis=1)]
 
-    def predict_proba(self, X):
+    def predict_proba(self, X: ArrayLike) -> np.ndarray:
         """Softmax of the outputs: a score per class, not a calibrated probability.
 
         Parameters
@@ -281,7 +283,7 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
         """
         return softmax(self._outputs(X), axis=1)
 
-    def fit_transfer(self, X, y, *, lam=1.0):
+    def fit_transfer(self, X: ArrayLike, y: ArrayLike, *, lam: float = 1.0) -> ExtremeLearningMachine:
         """A copy whose output weights are re-solved on target data, regularised toward this model.
 
         Same as :func:`elm_output_update` (``self`` is not changed).
@@ -303,7 +305,8 @@ class ExtremeLearningMachine(ClassifierMixin, BaseEstimator):
         return elm_output_update(self, X, y, lam=lam)
 
 
-def elm_output_update(model, X, y, *, lam):
+def elm_output_update(model: ExtremeLearningMachine, X: ArrayLike, y: ArrayLike, *,
+                      lam: float) -> ExtremeLearningMachine:
     """Re-solve an ELM's output weights on target data, regularised toward the source weights.
 
     Keeps the hidden layer of ``model`` and solves::

@@ -13,6 +13,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from .._sklearn import Interval, fit_context as _fit_context
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, check_range, ensure_int, validate_type
 from ._chance import warn_if_near_chance
@@ -237,18 +238,18 @@ class MLPClassifierTorch(ClassifierMixin, BaseEstimator):
 
     def __init__(
         self,
-        hidden=(64, 64),
-        dropout=0.1,
-        lr=1e-3,
-        weight_decay=1e-4,
-        max_epochs=200,
-        batch_size=64,
-        patience=20,
-        validation_fraction=0.2,
-        random_state=None,
-        device="cpu",
-        n_threads=1,
-    ):
+        hidden: tuple[int, ...] = (64, 64),
+        dropout: float = 0.1,
+        lr: float = 1e-3,
+        weight_decay: float = 1e-4,
+        max_epochs: int = 200,
+        batch_size: int = 64,
+        patience: int = 20,
+        validation_fraction: float = 0.2,
+        random_state: int | np.random.Generator | None = None,
+        device: str = "cpu",
+        n_threads: int | None = 1,
+    ) -> None:
         self.hidden = hidden
         self.dropout = dropout
         self.lr = lr
@@ -289,7 +290,7 @@ class MLPClassifierTorch(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ API
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y, groups=None):
+    def fit(self, X: ArrayLike, y: ArrayLike, groups: ArrayLike | None = None) -> MLPClassifierTorch:
         """Train the network, early-stopped on a validation split.
 
         Parameters
@@ -372,7 +373,7 @@ class MLPClassifierTorch(ClassifierMixin, BaseEstimator):
             ]
         return np.concatenate(parts, axis=0) if parts else np.empty((0, self.classes_.shape[0]))
 
-    def predict_proba(self, X):
+    def predict_proba(self, X: ArrayLike) -> np.ndarray:
         """Softmax of the network's outputs.
 
         Parameters
@@ -388,7 +389,7 @@ class MLPClassifierTorch(ClassifierMixin, BaseEstimator):
         """
         return softmax(self._logits(X), axis=1)
 
-    def predict(self, X):
+    def predict(self, X: ArrayLike) -> np.ndarray:
         """Class of the largest output.
 
         Parameters
@@ -404,7 +405,9 @@ class MLPClassifierTorch(ClassifierMixin, BaseEstimator):
         scores = self._logits(X)
         return self.classes_[np.argmax(scores, axis=1)]
 
-    def fine_tune(self, X, y, *, mode="all", epochs=50, lr=None, batch_size=None, random_state=None):
+    def fine_tune(self, X: ArrayLike, y: ArrayLike, *, mode: str = "all", epochs: int = 50, lr: float | None = None,
+                  batch_size: int | None = None,
+                  random_state: int | np.random.Generator | None = None) -> MLPClassifierTorch:
         """A copy of the model trained further on (few) target samples.
 
         Parameters

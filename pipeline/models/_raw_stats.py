@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import FLOAT_DTYPES, check_is_fitted, validate_data
+from numpy.typing import ArrayLike
+from sklearn.pipeline import Pipeline
 
 from .._sklearn import fit_context as _fit_context
 from .._validation import as_signal
@@ -35,7 +37,7 @@ RAW_STAT_COLUMNS = tuple(f"raw_{name}" for name in RAW_STAT_NAMES)
 _INDEX = [TIME_DOMAIN_NAMES.index(name) for name in RAW_STAT_NAMES]
 
 
-def make_raw_baseline():
+def make_raw_baseline() -> Pipeline:
     """The plain baseline on a feature table: the seven raw statistics, standardised, and logistic regression.
 
     Returns
@@ -53,7 +55,7 @@ def make_raw_baseline():
                          LogisticRegression(max_iter=2000))
 
 
-def raw_window_statistics(x, *, axis=-1):
+def raw_window_statistics(x: ArrayLike, *, axis: int = -1) -> np.ndarray:
     """Seven statistics of each raw window: std, RMS, kurtosis, skewness, crest factor, peak-to-peak, mean ``|x|``.
 
     Parameters
@@ -136,7 +138,7 @@ class RawStatsTransformer(TransformerMixin, BaseEstimator):
 
     _parameter_constraints = {}
 
-    def __init__(self):
+    def __init__(self) -> None:
         pass
 
     def _check_X(self, X, reset):
@@ -145,14 +147,14 @@ class RawStatsTransformer(TransformerMixin, BaseEstimator):
         return as_signal(X, "X", min_samples=2)
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y=None):
+    def fit(self, X: ArrayLike, y: ArrayLike | None = None) -> RawStatsTransformer:
         """Check the windows and record their length.
 
         Parameters
         ----------
         X : array_like of shape (n_windows, n_times)
             Raw windows; finite, at least 2 samples each.
-        y : None
+        y : array_like or None, default=None
             Ignored.
 
         Returns
@@ -171,7 +173,7 @@ class RawStatsTransformer(TransformerMixin, BaseEstimator):
         self._check_X(X, reset=True)
         return self
 
-    def transform(self, X):
+    def transform(self, X: ArrayLike) -> np.ndarray:
         """Compute the seven statistics of each window.
 
         Parameters
@@ -196,12 +198,12 @@ class RawStatsTransformer(TransformerMixin, BaseEstimator):
         X = self._check_X(X, reset=False)
         return raw_window_statistics(X, axis=-1)
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features: ArrayLike | None = None) -> np.ndarray:
         """Names of the seven output features.
 
         Parameters
         ----------
-        input_features : None
+        input_features : array_like of str or None, default=None
             Ignored (the names do not depend on the input).
 
         Returns

@@ -10,12 +10,15 @@ and the operating condition (speed, load) appended as extra scaled columns.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
+from numpy.typing import ArrayLike
 
 from .._validation import DataFormatError, ParameterError, check_option
 from ..features import CONDITION_COLUMNS, UnitRangeScaler, feature_columns
@@ -125,10 +128,12 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         Output column names.
     """
 
-    def __init__(self, feature_columns=None, condition_columns=("speed_hz", "load"), projection="nap",
-                 condition_column="condition", n_components="auto", condition_ranges=None, healthy_label=0,
-                 reference_column="reference", select="none", max_condition_ratio=0.5,
-                 group_column="recording_id", min_features=1):
+    def __init__(self, feature_columns: Sequence[str] | None = None,
+                 condition_columns: Sequence[str] = ("speed_hz", "load"), projection: str | bool = "nap",
+                 condition_column: str = "condition", n_components: int | str = "auto",
+                 condition_ranges: dict[str, Any] | None = None, healthy_label: int | str = 0,
+                 reference_column: str = "reference", select: str = "none", max_condition_ratio: float = 0.5,
+                 group_column: str = "recording_id", min_features: int = 1) -> None:
         self.feature_columns = feature_columns
         self.condition_columns = condition_columns
         self.projection = projection
@@ -167,7 +172,7 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         cols = [c for c in CONDITION_COLUMNS if c in X.columns]
         return _columns(X, cols or list(CONDITION_COLUMNS), f"SeverityFeatures.{what}").to_numpy()
 
-    def fit(self, X, y=None):
+    def fit(self, X: pd.DataFrame, y: ArrayLike | None = None) -> SeverityFeatures:
         """Learn the feature scaling, the condition correction and the condition ranges.
 
         Parameters
@@ -235,7 +240,7 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         self.feature_names_in_ = np.asarray(X.columns, dtype=object)
         return self
 
-    def transform(self, X):
+    def transform(self, X: pd.DataFrame) -> np.ndarray:
         """Scale, correct for the condition and append the scaled conditions.
 
         Parameters
@@ -270,12 +275,12 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
             parts.append((cond - lo) / (hi - lo))
         return np.hstack(parts)
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features: ArrayLike | None = None) -> np.ndarray:
         """Names of the output columns: the feature columns, then the condition columns.
 
         Parameters
         ----------
-        input_features : None
+        input_features : array_like of str or None, default=None
             Ignored (the names come from ``fit``); present for scikit-learn.
 
         Returns
@@ -287,9 +292,11 @@ class SeverityFeatures(TransformerMixin, BaseEstimator):
         return np.asarray(self.columns_, dtype=object)
 
 
-def make_severity_pipeline(classifier="rf", *, projection="none", conditions=False, random_state=None,
-                           classifier_params=None, n_components="auto", feature_columns=None,
-                           condition_ranges=None, select="stable", max_condition_ratio=0.3, min_features=10):
+def make_severity_pipeline(classifier: str | Any = "rf", *, projection: str | bool = "none", conditions: bool = False,
+                           random_state: int | None = None, classifier_params: dict[str, Any] | None = None,
+                           n_components: int | str = "auto", feature_columns: Sequence[str] | None = None,
+                           condition_ranges: dict[str, Any] | None = None, select: str = "stable",
+                           max_condition_ratio: float = 0.3, min_features: int = 10) -> Pipeline:
     """The whole learning half as an sklearn Pipeline: features -> condition correction -> classifier.
 
     The defaults are :data:`DEFAULT_SEVERITY`, the configuration that won the
@@ -337,7 +344,7 @@ def make_severity_pipeline(classifier="rf", *, projection="none", conditions=Fal
     return Pipeline([("features", feats), ("classifier", clf)])
 
 
-def severity_fit_params(pipe, table, *, groups="recording_id"):
+def severity_fit_params(pipe: Pipeline, table: pd.DataFrame, *, groups: str = "recording_id") -> dict[str, Any]:
     """Fit parameters routed to the classifier: recording ids for early stopping by group.
 
     Parameters
