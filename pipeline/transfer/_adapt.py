@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import copy
 import inspect
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from sklearn.base import clone
 from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
+from numpy.typing import ArrayLike
 
 from .._validation import DataFormatError, ParameterError, check_option, check_range, ensure_int, validate_type
 from ..features._warnings import warn_external
@@ -68,8 +71,8 @@ def _time_order(table):
     return np.arange(len(table))
 
 
-def few_shot_capacity(target_table, *, label="severity", group="recording_id", classes=None, split="recording",
-                      gap=1):
+def few_shot_capacity(target_table: pd.DataFrame, *, label: str = "severity", group: str = "recording_id",
+                      classes: Sequence[Any] | None = None, split: str = "recording", gap: int = 1) -> int:
     """The largest adaptation pool per class that :func:`few_shot_split` can draw from this target set.
 
     Parameters
@@ -153,8 +156,10 @@ def _check_disjoint(groups, a, b, what):
         raise ParameterError(f"{what}: {shared.size} recording(s) on both sides, e.g. {list(shared[:5])}.")
 
 
-def few_shot_split(target_table, k, *, random_state=None, label="severity", group="recording_id", classes=None,
-                   pool_size=None, return_pool=False, split="recording", gap=1):
+def few_shot_split(target_table: pd.DataFrame, k: int, *, random_state: int | np.random.Generator | None = None,
+                   label: str = "severity", group: str = "recording_id", classes: Sequence[Any] | None = None,
+                   pool_size: int | None = None, return_pool: bool = False, split: str = "recording",
+                   gap: int = 1) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Split a target set into k labelled samples per class and a test set of other recordings.
 
     The recordings (``group``) of each class are shuffled and taken in that
@@ -368,7 +373,7 @@ def _regularised_cov(X, eps):
     return C
 
 
-def coral_transform(Xs, Xt, *, eps=1.0, align_mean=True):
+def coral_transform(Xs: ArrayLike, Xt: ArrayLike, *, eps: float = 1.0, align_mean: bool = True) -> np.ndarray:
     """Re-colour source features to the covariance of the target features (CORAL).
 
     With ``C_s`` and ``C_t`` the covariances of the source and target
@@ -436,7 +441,7 @@ def coral_transform(Xs, Xt, *, eps=1.0, align_mean=True):
     return Xs @ A
 
 
-def linear_mmd(Xs, Xt):
+def linear_mmd(Xs: ArrayLike, Xt: ArrayLike) -> float:
     """Squared maximum mean discrepancy with a linear kernel: ``||mean(Xs) - mean(Xt)||^2``.
 
     Parameters
@@ -458,7 +463,7 @@ def linear_mmd(Xs, Xt):
     return float(d @ d)
 
 
-def mean_shift_transform(Xs, Xt):
+def mean_shift_transform(Xs: ArrayLike, Xt: ArrayLike) -> np.ndarray:
     """Move the source features onto the target mean: the minimiser of the linear MMD.
 
     Parameters
@@ -482,7 +487,7 @@ def mean_shift_transform(Xs, Xt):
 
 
 # --------------------------------------------------------------------------- adapt
-def fit_pipeline(pipe, table, *, label="severity"):
+def fit_pipeline(pipe: Any, table: pd.DataFrame, *, label: str = "severity") -> Any:
     """Fit a severity pipeline (or any estimator on a feature table) with its routed fit parameters.
 
     Parameters
@@ -559,7 +564,8 @@ def _single_condition_fit(pipe, table, label, column="condition"):
     return fit_pipeline(pipe, table, label=label)
 
 
-def adapt(pipeline, source_table, adapt_table, method="source_only", *, label="severity", **options):
+def adapt(pipeline: Pipeline, source_table: pd.DataFrame, adapt_table: pd.DataFrame, method: str = "source_only", *,
+          label: str = "severity", **options) -> Pipeline:
     """A predictor for the target condition from a source-fitted pipeline and target samples.
 
     Parameters

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -159,9 +161,13 @@ def _feasible_ks(table, ks, targets, target_mask, cond, label, split, gap, pool_
     return keep, dropped, capacity
 
 
-def transfer_curve(table, *, source=None, target=None, ks=(0, 1, 5, 10, 20), methods=None, classifier="elm",
-                   seeds=(0, 1, 2), target_conditions=None, by="condition", label="severity", pool_size=None,
-                   pipeline_params=None, method_options=None, progress=False, split="recording", gap=1):
+def transfer_curve(table: pd.DataFrame, *, source: dict[str, Any] | Callable[..., Any] | None = None,
+                   target: dict[str, Any] | Callable[..., Any] | None = None, ks: Sequence[int] = (0, 1, 5, 10, 20),
+                   methods: Sequence[str] | None = None, classifier: str | Any = "elm",
+                   seeds: Sequence[int] = (0, 1, 2), target_conditions: Sequence[Any] | None = None,
+                   by: str = "condition", label: str = "severity", pool_size: int | None = None,
+                   pipeline_params: dict[str, Any] | None = None, method_options: dict[str, Any] | None = None,
+                   progress: bool = False, split: str = "recording", gap: int = 1) -> pd.DataFrame:
     """Target accuracy against the number k of labelled target samples per class, per method.
 
     For every target condition and seed: the source pipeline
@@ -378,7 +384,8 @@ def transfer_curve(table, *, source=None, target=None, ks=(0, 1, 5, 10, 20), met
     return curve
 
 
-def summarise_curve(curve, *, by=("method", "k"), metrics=("accuracy", "macro_f1")):
+def summarise_curve(curve: pd.DataFrame, *, by: Sequence[str] = ("method", "k"),
+                    metrics: Sequence[str] = ("accuracy", "macro_f1")) -> pd.DataFrame:
     """Mean and standard deviation of a transfer curve over seeds and target conditions.
 
     Parameters
@@ -449,7 +456,8 @@ def summarise_curve(curve, *, by=("method", "k"), metrics=("accuracy", "macro_f1
     return summary
 
 
-def plot_transfer_curve(summary, ax=None, *, metric="accuracy", chance=None, dodge=0.12):
+def plot_transfer_curve(summary: pd.DataFrame, ax: Any | None = None, *, metric: str = "accuracy",
+                        chance: float | None = None, dodge: float = 0.12) -> Any:
     """Accuracy (or another metric) against k, one line per method, error bars one std.
 
     Parameters

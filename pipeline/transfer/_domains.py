@@ -9,12 +9,16 @@ table (:func:`select`, :func:`select_mask`).
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
 from .._validation import DataFormatError, ParameterError, check_option, validate_type
 from ..features import CONDITION_COLUMNS, FEATURE_NAMES
 from ..features._warnings import warn_external
+from ..io._dataset import SignalBatch
 
 __all__ = ["combine_tables", "combine_batches", "select", "select_mask", "DOMAIN_COLUMN"]
 
@@ -118,7 +122,8 @@ def _check_labels(frames, label, what):
             )
 
 
-def combine_tables(tables, *, label="severity", feature_columns=None, prefix_ids=None):
+def combine_tables(tables: dict[str, pd.DataFrame], *, label: str = "severity",
+                   feature_columns: Sequence[str] | None = None, prefix_ids: bool | None = None) -> pd.DataFrame:
     """Stack the feature tables of several domains into one, with a ``domain`` column.
 
     Parameters
@@ -215,7 +220,7 @@ def combine_tables(tables, *, label="severity", feature_columns=None, prefix_ids
     return out
 
 
-def combine_batches(batches, *, prefix_ids=None):
+def combine_batches(batches: dict[str, SignalBatch], *, prefix_ids: bool | None = None) -> SignalBatch:
     """Stack the signal batches of several domains into one, with ``domain`` in the metadata.
 
     Parameters
@@ -291,7 +296,8 @@ def _mask_one(table, column, value):
     return col.isin(values).to_numpy()
 
 
-def select_mask(table, filters=None, /, **columns):
+def select_mask(table: pd.DataFrame, filters: dict[str, Any] | Callable[..., Any] | None = None, /,
+                **columns) -> np.ndarray:
     """Boolean mask of the rows of ``table`` that pass every filter.
 
     Parameters
@@ -339,7 +345,8 @@ def select_mask(table, filters=None, /, **columns):
     return mask
 
 
-def select(table, filters=None, /, **columns):
+def select(table: pd.DataFrame, filters: dict[str, Any] | Callable[..., Any] | None = None, /,
+           **columns) -> pd.DataFrame:
     """The rows of ``table`` that pass every filter (see :func:`select_mask`).
 
     Parameters
