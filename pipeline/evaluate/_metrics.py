@@ -1,8 +1,12 @@
 """Metrics of a severity classifier: accuracy, macro F1, confusion matrix, accuracy per condition, verdicts per recording."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError
 
@@ -19,7 +23,7 @@ def _as_1d(values, name):
     return arr
 
 
-def recording_verdicts(y_pred, recording_ids):
+def recording_verdicts(y_pred: ArrayLike, recording_ids: ArrayLike) -> pd.DataFrame:
     """One verdict per recording: the class of most of its windows.
 
     A monitoring report gives one state per measurement; ``gearpipe predict``
@@ -64,7 +68,8 @@ def _macro_f1(y_true, y_pred, labels):
     return float(np.mean(scores)) if scores else float("nan")
 
 
-def evaluate_predictions(y_true, y_pred, *, conditions=None, labels=None):
+def evaluate_predictions(y_true: ArrayLike, y_pred: ArrayLike, *, conditions: ArrayLike | None = None,
+                         labels: Sequence[Any] | None = None) -> dict[str, Any]:
     """Accuracy, macro F1, confusion matrix and accuracy per operating condition.
 
     Parameters
@@ -167,7 +172,8 @@ def evaluate_predictions(y_true, y_pred, *, conditions=None, labels=None):
     return result
 
 
-def plot_confusion_matrix(cm, ax=None, *, normalize=False, cmap="Blues"):
+def plot_confusion_matrix(cm: pd.DataFrame | ArrayLike, ax: Any | None = None, *, normalize: bool = False,
+                          cmap: str = "Blues") -> Any:
     """Draw a confusion matrix as a heat map with the counts written in the cells.
 
     Parameters

@@ -9,6 +9,8 @@ metrics of :func:`evaluate_predictions`.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 from sklearn.base import clone
@@ -70,7 +72,8 @@ def _predictions(table, test_idx, y_true, y_pred, fold=None):
     return out
 
 
-def leave_one_condition_out_eval(table, make_pipeline, *, by="condition", label="severity"):
+def leave_one_condition_out_eval(table: pd.DataFrame, make_pipeline: Any, *, by: str = "condition",
+                                 label: str = "severity") -> dict[str, Any]:
     """Leave one operating condition out: train on all the others, test on it; every condition in turn.
 
     Parameters
@@ -165,8 +168,8 @@ def _single_split_result(table, train_idx, test_idx, model, y_true, y_pred, cond
     return res
 
 
-def train_test_by_condition(table, train_conditions, test_conditions, make_pipeline, *, by="condition",
-                            label="severity"):
+def train_test_by_condition(table: pd.DataFrame, train_conditions: Any, test_conditions: Any, make_pipeline: Any, *,
+                            by: str = "condition", label: str = "severity") -> dict[str, Any]:
     """Train on some operating conditions, test on others.
 
     Parameters
@@ -217,7 +220,8 @@ def train_test_by_condition(table, train_conditions, test_conditions, make_pipel
                                 table[by].to_numpy()[test_idx])
 
 
-def sim_to_real_eval(sim_table, real_table, make_pipeline, *, label="severity", by="condition"):
+def sim_to_real_eval(sim_table: pd.DataFrame, real_table: pd.DataFrame, make_pipeline: Any, *, label: str = "severity",
+                     by: str = "condition") -> dict[str, Any]:
     """Train on simulated signals only, test on recorded ones.
 
     Parameters
@@ -275,8 +279,9 @@ def _cv_impossible(table, single, why):
             "n_rows": len(table), "single_recording_classes": single, "missing_classes": [], "summary": summary}
 
 
-def cross_validate_by_recording(table, make_pipeline, *, n_splits=5, label="severity", by="condition",
-                                random_state=None):
+def cross_validate_by_recording(table: pd.DataFrame, make_pipeline: Any, *, n_splits: int = 5, label: str = "severity",
+                                by: str = "condition",
+                                random_state: int | np.random.Generator | None = None) -> dict[str, Any]:
     """K-fold cross-validation by recording, stratified by class, that says when a fold cannot test a class.
 
     Whole recordings form the folds (:func:`gearpipe.io.group_kfold` with

@@ -9,8 +9,12 @@ so all configurations are scored on the same windows.
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError
 from ._metrics import evaluate_predictions, recording_verdicts
@@ -19,7 +23,7 @@ from ._protocols import _new_model
 __all__ = ["condition_parts", "reference_mask", "score_task", "condition_tasks"]
 
 
-def condition_parts(table, column="condition"):
+def condition_parts(table: pd.DataFrame, column: str = "condition") -> pd.DataFrame:
     """Split generator condition labels ('speed20hz_load30') into a speed part and a load part.
 
     Parameters
@@ -41,8 +45,8 @@ def condition_parts(table, column="condition"):
     return pd.DataFrame({"speed_part": speed, "load_part": load}, index=table.index)
 
 
-def reference_mask(table, test_rows, *, by="condition", label="severity", healthy=0, n_reference=1,
-                   random_state=0):
+def reference_mask(table: pd.DataFrame, test_rows: ArrayLike, *, by: str = "condition", label: str = "severity",
+                   healthy: int | str = 0, n_reference: int = 1, random_state: int = 0) -> np.ndarray:
     """Rows of ``n_reference`` healthy recordings per ``by`` value among ``test_rows``.
 
     Parameters
@@ -87,8 +91,9 @@ def reference_mask(table, test_rows, *, by="condition", label="severity", health
     return mask
 
 
-def score_task(table, train_rows, test_rows, make_pipeline, *, label="severity", reference=None,
-               fit_params=None):
+def score_task(table: pd.DataFrame, train_rows: ArrayLike, test_rows: ArrayLike, make_pipeline: Any, *,
+               label: str = "severity", reference: ArrayLike | None = None,
+               fit_params: dict[str, Any] | Callable[..., Any] | None = None) -> dict[str, Any]:
     """Fit on ``train_rows``, score on ``test_rows`` outside ``reference``.
 
     Parameters
@@ -147,7 +152,9 @@ def score_task(table, train_rows, test_rows, make_pipeline, *, label="severity",
             "n_train": int(train_rows.sum()), "n_test": int(scored.sum()), "n_test_recordings": len(verdicts)}
 
 
-def condition_tasks(table, *, speed=True, load=True, single_from=(), column="condition"):
+def condition_tasks(table: pd.DataFrame, *, speed: bool = True, load: bool = True,
+                    single_from: Sequence[str] | None = (),
+                    column: str = "condition") -> Iterator[tuple[str, np.ndarray, np.ndarray]]:
     """The cross-condition tasks of a table with generator-style condition labels.
 
     Parameters
