@@ -15,11 +15,16 @@ import subprocess
 import tempfile
 import warnings
 from pathlib import Path
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
+import pandas as pd
 
 from .. import __version__
 from .._validation import GearpipeError
+from ..io._dataset import SignalBatch
 
 __all__ = ["Tracker", "TrackingError", "default_tracking_uri", "dataset_hash", "code_version", "flatten_params"]
 
@@ -28,7 +33,7 @@ class TrackingError(GearpipeError, RuntimeError):
     """The tracking store cannot be opened or written."""
 
 
-def default_tracking_uri(workdir=None):
+def default_tracking_uri(workdir: str | Path | None = None) -> str:
     """``sqlite:///<workdir>/mlflow.db`` (the working directory by default).
 
     Parameters
@@ -45,7 +50,7 @@ def default_tracking_uri(workdir=None):
     return f"sqlite:///{(root / 'mlflow.db').resolve()}"
 
 
-def dataset_hash(path_or_batch):
+def dataset_hash(path_or_batch: str | Path | SignalBatch) -> str:
     """SHA-256 (first 16 hex digits) of a dataset's signals, metadata and manifest.
 
     Parameters
@@ -68,7 +73,7 @@ def dataset_hash(path_or_batch):
     return h.hexdigest()[:16]
 
 
-def code_version():
+def code_version() -> str:
     """The package version and, when run from a git checkout, the commit (``+dirty`` if modified)."""
     root = Path(__file__).resolve().parents[2]
     try:
@@ -81,7 +86,7 @@ def code_version():
         return __version__
 
 
-def flatten_params(params, prefix=""):
+def flatten_params(params: dict[str, Any], prefix: str = "") -> dict[str, str]:
     """Flatten nested dicts into ``{'a.b': value}`` with values MLflow can store (str, <= 6000 chars).
 
     Parameters
@@ -167,16 +172,16 @@ class Tracker:
         Experiment name (created if missing).
     """
 
-    def __init__(self, tracking_uri=None, experiment="gearpipe"):
+    def __init__(self, tracking_uri: str | None = None, experiment: str = "gearpipe") -> None:
         self.tracking_uri = tracking_uri
         self.experiment = experiment
 
     @property
-    def uri(self):
+    def uri(self) -> str:
         """The tracking URI in use (``tracking_uri``, or the default store)."""
         return default_tracking_uri() if self.tracking_uri is None else self.tracking_uri
 
-    def client(self):
+    def client(self) -> Any:
         """An :class:`mlflow.MlflowClient` on the store; raises TrackingError if it cannot be opened."""
         import mlflow
 
@@ -220,7 +225,8 @@ class Tracker:
                 client.create_experiment(self.experiment, artifact_location=location)
 
     @contextlib.contextmanager
-    def run(self, run_name, *, params=None, tags=None, nested=False):
+    def run(self, run_name: str, *, params: dict[str, Any] | None = None, tags: dict[str, Any] | None = None,
+            nested: bool = False) -> Iterator[Any]:
         """Start a run (nested under the active one if ``nested``); yield the :class:`mlflow.ActiveRun`.
 
         Within the block the module-level MLflow functions act on this run.
@@ -269,7 +275,7 @@ class Tracker:
             if previous is not None:
                 mlflow.set_tracking_uri(previous)
 
-    def load_model(self, model_uri):
+    def load_model(self, model_uri: str) -> Any:
         """Load a logged model (``models:/...`` or ``runs:/...``) from this store as a pyfunc model.
 
         Parameters
@@ -301,7 +307,7 @@ class Tracker:
 
     # --- helpers for the active run ------------------------------------------------
     @staticmethod
-    def log_metrics(metrics, step=None):
+    def log_metrics(metrics: dict[str, float], step: int | None = None) -> None:
         """Log metrics to the active run, leaving out None and non-finite values.
 
         Parameters
@@ -317,7 +323,7 @@ class Tracker:
         mlflow.log_metrics(clean, step=step)
 
     @staticmethod
-    def log_figure(fig, name):
+    def log_figure(fig: Any, name: str) -> None:
         """Log a matplotlib figure to the active run.
 
         Parameters
@@ -332,7 +338,7 @@ class Tracker:
         mlflow.log_figure(fig, name)
 
     @staticmethod
-    def log_table(df, name):
+    def log_table(df: pd.DataFrame, name: str) -> None:
         """Log a DataFrame as CSV under ``name``.
 
         Parameters
@@ -350,7 +356,7 @@ class Tracker:
             mlflow.log_artifact(path)
 
     @staticmethod
-    def log_array(array, name):
+    def log_array(array: ArrayLike, name: str) -> None:
         """Log an array as ``name`` (.npy).
 
         Parameters
@@ -368,7 +374,7 @@ class Tracker:
             mlflow.log_artifact(path)
 
     @staticmethod
-    def log_pickle(obj, name):
+    def log_pickle(obj: Any, name: str) -> None:
         """Log a pickled object (e.g. a fitted scaler) as ``name``.
 
         Parameters

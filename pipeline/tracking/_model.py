@@ -29,8 +29,10 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .._validation import DataFormatError
+from ..io._dataset import SignalBatch
 
 __all__ = ["SeverityModel", "log_severity_model", "predict_table", "model_requirements", "model_signature",
            "register_model", "model_settings", "signal_batch"]
@@ -60,8 +62,8 @@ class SeverityModel(_base()):
         The column the model predicts (its name in outputs).
     """
 
-    def __init__(self, estimator, feature_config: dict[str, Any], required_columns: list[str],
-                 label: str = "severity"):
+    def __init__(self, estimator: Any, feature_config: dict[str, Any], required_columns: list[str],
+                 label: str = "severity") -> None:
         self.estimator = estimator
         self.feature_config = dict(feature_config)
         self.required_columns = list(required_columns)
@@ -94,7 +96,8 @@ class SeverityModel(_base()):
             )
         return features_from_settings(signal_batch(frame), _settings(self.feature_config))
 
-    def predict(self, context, model_input: pd.DataFrame, params: dict[str, Any] | None = None):
+    def predict(self, context: Any | None, model_input: pd.DataFrame,
+                params: dict[str, Any] | None = None) -> np.ndarray | pd.DataFrame:
         """The predicted label per row, or with ``params={'proba': True}`` a table of class probabilities.
 
         Parameters
@@ -136,7 +139,7 @@ def _settings(config):
             "hop": config.get("hop")}
 
 
-def signal_batch(frame):
+def signal_batch(frame: pd.DataFrame) -> SignalBatch:
     """A :class:`~gearpipe.io.SignalBatch` of the raw signals in ``frame`` (column ``signal``, one per row).
 
     Parameters
@@ -178,7 +181,8 @@ def signal_batch(frame):
     return SignalBatch(np.stack(signals).astype(np.float32), fs=fs, meta=meta)
 
 
-def predict_table(estimator, table: pd.DataFrame, required_columns: list[str], *, proba: bool = False):
+def predict_table(estimator: Any, table: pd.DataFrame, required_columns: list[str], *,
+                  proba: bool = False) -> np.ndarray | pd.DataFrame:
     """Predict from a feature table, naming the columns it lacks.
 
     Parameters
@@ -252,7 +256,7 @@ def model_requirements() -> list[str]:
     return reqs
 
 
-def model_signature(required_columns: list[str], output_example=None):
+def model_signature(required_columns: list[str], output_example: ArrayLike | None = None) -> Any:
     """The signature of both input forms: feature columns and raw windows, every column optional.
 
     Parameters
@@ -303,7 +307,7 @@ class _Quiet(logging.Filter):
         return "CloudPickle" not in record.getMessage()
 
 
-def log_severity_model(estimator, feature_config: dict[str, Any], required_columns: list[str], *,
+def log_severity_model(estimator: Any, feature_config: dict[str, Any], required_columns: list[str], *,
                        name: str = "model", label: str = "severity", example_table: pd.DataFrame | None = None,
                        register: str | None = None, alias: str = "current") -> str:
     """Log ``estimator`` to the active MLflow run as a pyfunc model; return its model URI.
@@ -397,7 +401,7 @@ def register_model(model_uri: str, name: str, *, alias: str = "current") -> str:
     return f"models:/{name}@{alias}"
 
 
-def model_settings(pyfunc_model) -> dict[str, Any]:
+def model_settings(pyfunc_model: Any) -> dict[str, Any]:
     """The gearpipe metadata of a loaded pyfunc model: ``label``, ``features`` and ``required_columns``.
 
     Parameters
