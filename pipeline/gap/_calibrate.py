@@ -79,6 +79,8 @@ from __future__ import annotations
 import numbers
 import warnings
 from typing import NamedTuple
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -86,6 +88,7 @@ from scipy.spatial.distance import cdist, pdist
 from scipy.optimize import minimize_scalar
 from scipy.stats import qmc
 from sklearn.base import clone
+from numpy.typing import ArrayLike
 
 from .._validation import (
     ParameterError,
@@ -97,6 +100,7 @@ from .._validation import (
 from ._effects import EFFECTS, IN_MODEL_EFFECTS, Effect
 from ._measures import _mmd2_unbiased, domain_classifier_auc
 from ._space import param_space, to_params
+from ..io._dataset import SignalBatch
 
 __all__ = ["Calibration", "auc_agrees", "calibrate_effect", "diagnose_effects", "gap_score", "rank_effects"]
 
@@ -282,7 +286,8 @@ def bootstrap_rows(stat, n_sim, n_real, n_boot, alpha, rng):
     return float(low), float(high)
 
 
-def gap_score(sim_features, real_features, *, measure="mmd", random_state=0):
+def gap_score(sim_features: ArrayLike, real_features: ArrayLike, *, measure: str = "mmd",
+              random_state: int | np.random.Generator | None = 0) -> float:
     """A gap between two feature tables as one number to minimise.
 
     Both tables are standardised with the mean and standard deviation of the
@@ -619,8 +624,10 @@ def _check_common(sim_batch, real_features, feature_fn, measure, budget, random_
     return Xr, Xs0, budget
 
 
-def calibrate_effect(effect, sim_batch, real_features, *, feature_fn, measure="mmd", budget=30, params=None,
-                     random_state=0):
+def calibrate_effect(effect: Effect | type[Effect] | str, sim_batch: SignalBatch, real_features: ArrayLike, *,
+                     feature_fn: Callable[..., Any], measure: str = "mmd", budget: int = 30,
+                     params: str | Sequence[str] | None = None,
+                     random_state: int | np.random.Generator | None = 0) -> Calibration:
     """Fit an effect's parameters so that simulation plus effect best matches a recording.
 
     Parameters
@@ -710,7 +717,8 @@ def _both_measures(Xs0, Xs1, Xr, seed):
     return out
 
 
-def auc_agrees(Xs1, Xr, shrinkage_auc, n_boot, alpha, rng, min_auc_shrinkage=0.5):
+def auc_agrees(Xs1: np.ndarray, Xr: np.ndarray, shrinkage_auc: float, n_boot: int, alpha: float,
+               rng: np.random.Generator, min_auc_shrinkage: float = 0.5) -> bool:
     """Whether the domain classifier agrees that an effect removes the gap.
 
     It agrees when the effect removes at least ``min_auc_shrinkage`` of the
@@ -751,9 +759,12 @@ def auc_agrees(Xs1, Xr, shrinkage_auc, n_boot, alpha, rng, min_auc_shrinkage=0.5
     return bool(np.isfinite(low) and low <= 0.0)
 
 
-def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd", budget=30, n_boot=100,
-                 min_shrinkage=0.5, alpha=0.05, refine=3, real_batch=None, min_auc_shrinkage=0.5, progress=None,
-                 random_state=0):
+def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: SignalBatch, real_features: ArrayLike, *,
+                 feature_fn: Callable[..., Any], measure: str = "mmd", budget: int = 30, n_boot: int = 100,
+                 min_shrinkage: float = 0.5, alpha: float = 0.05, refine: int = 3,
+                 real_batch: SignalBatch | None = None, min_auc_shrinkage: float = 0.5,
+                 progress: Callable[..., Any] | None = None,
+                 random_state: int | np.random.Generator | None = 0) -> pd.DataFrame:
     """Calibrate every candidate effect and rank them by how much of the gap they remove.
 
     Parameters
@@ -927,8 +938,10 @@ def rank_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd"
     return table.reset_index(drop=True)
 
 
-def diagnose_effects(effects, sim_batch, real_features, *, feature_fn, measure="mmd", budget=30, n_boot=100,
-                     min_shrinkage=0.5, alpha=0.05, real_batch=None, random_state=0):
+def diagnose_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: SignalBatch, real_features: ArrayLike,
+                     *, feature_fn: Callable[..., Any], measure: str = "mmd", budget: int = 30, n_boot: int = 100,
+                     min_shrinkage: float = 0.5, alpha: float = 0.05, real_batch: SignalBatch | None = None,
+                     random_state: int | np.random.Generator | None = 0) -> dict[str, Any]:
     """Name the candidate effect that explains the gap, or say it is unexplained.
 
     Parameters

@@ -28,6 +28,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import warnings
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -58,6 +60,8 @@ from ._features import gap_bands, gap_features, max_revs, mesh_order, order_spec
 from ._localise import localise_bands, localise_gap, residual_parts
 from ._measures import band_log_power_gap, classifier_gap, mmd_test
 from ._task import check_compatible
+from ..io._dataset import SignalBatch
+from ._effects import Effect
 
 __all__ = ["GapDiagnosis", "diagnose_gap"]
 
@@ -155,12 +159,12 @@ class GapDiagnosis:
     status: str = "explained"
 
     @property
-    def explained(self):
+    def explained(self) -> bool:
         """Whether some effect is named (the gap explained in full or in part)."""
         return self.status in ("explained", "partly explained")
 
     @property
-    def headline(self):
+    def headline(self) -> str:
         """The verdict in one sentence, with how far the gap shrinks."""
         m = self.measures
         p_b, p_r = m.loc["mmd", "pvalue_baseline"], m.loc["mmd", "pvalue_residual"]
@@ -191,7 +195,7 @@ class GapDiagnosis:
         return (f"explained by {self.verdict}: it removes {share:.0%} of the gap (MMD), the residual is not "
                 f"significant (p = {p_r:.3g}){tail}")
 
-    def summary(self):
+    def summary(self) -> str:
         """A few lines of plain text: verdict, gap before and after, where it lies."""
         m = self.measures
         lines = [f"verdict: {self.headline}"]
@@ -211,7 +215,7 @@ class GapDiagnosis:
         lines.append(f"features still apart after the effects: {rem if rem else 'none'}")
         return "\n".join(lines)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """A JSON-writable summary (tables as lists of records)."""
 
         def records(df):
@@ -461,10 +465,13 @@ def _frequency_band_table(batches, fs, n_bands=12):
 
 
 # ----------------------------------------------------------------------------- the diagnosis
-def diagnose_gap(sim_batch, real_batch, *, effects=None, feature_fn=None, measure="mmd", budget=30, n_boot=100,
-                 min_shrinkage=0.5, min_step_shrinkage=0.25, min_auc_shrinkage=0.5, max_effects=3, max_candidates=4,
-                 alpha=0.05, label="severity", condition="condition", n_harmonics=3, progress=None,
-                 random_state=0):
+def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
+                 effects: Sequence[Effect | type[Effect] | str] | None = None,
+                 feature_fn: Callable[..., Any] | None = None, measure: str = "mmd", budget: int = 30,
+                 n_boot: int = 100, min_shrinkage: float = 0.5, min_step_shrinkage: float = 0.25,
+                 min_auc_shrinkage: float = 0.5, max_effects: int = 3, max_candidates: int = 4, alpha: float = 0.05,
+                 label: str = "severity", condition: str = "condition", n_harmonics: int | str = 3,
+                 progress: Callable[..., Any] | None = None, random_state: int | None = 0) -> GapDiagnosis:
     """Where a simulated dataset differs from a recording, which effect causes it, how far it shrinks.
 
     Parameters

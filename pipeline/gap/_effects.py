@@ -81,6 +81,8 @@ from __future__ import annotations
 import abc
 import dataclasses
 import numbers
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from scipy import ndimage, signal
@@ -89,6 +91,7 @@ from sklearn.base import BaseEstimator
 from .._docs import make_fill_doc
 from .._validation import ParameterError, validate_type
 from ._guesses import _envelope_line, _excess_frequency, _impact_band, _roll_off, _speed_ripple
+from ..io._dataset import SignalBatch
 
 __all__ = [
     "Effect",
@@ -118,7 +121,7 @@ EFFECTS: dict = {}
 IN_MODEL_EFFECTS: dict = {}
 
 
-def register_effect(cls):
+def register_effect(cls: type[Effect]) -> type[Effect]:
     """Class decorator: add an :class:`Effect` subclass to :data:`EFFECTS` by class name.
 
     An effect that re-simulates (class attribute ``resimulates = True``) goes
@@ -362,7 +365,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
     resimulates: bool = False  # an in-model effect: applied by re-simulating the batch
 
     @classmethod
-    def random_instance(cls, strength, random_state=None):
+    def random_instance(cls, strength: int, random_state: int | np.random.Generator | None = None) -> Effect:
         """An instance with the ``benchmark_ranges`` parameters drawn for a strength.
 
         Every parameter listed in ``benchmark_ranges`` is drawn uniformly from its
@@ -417,7 +420,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
             params[key] = round(value) if key in cls.integer_params else value
         return cls(**params)
 
-    def guess(self, sim_batch, real_batch):
+    def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
         """Parameter values estimated from the data; the default makes no guess.
 
         A calibrator calls it before fitting: keys that are in ``bounds`` give
@@ -468,7 +471,7 @@ class Effect(BaseEstimator, metaclass=abc.ABCMeta):
                         f"Choose a value within the bounds {name}.bounds[{key!r}]."
                     )
 
-    def apply(self, batch, *, random_state=None):
+    def apply(self, batch: SignalBatch, *, random_state: int | np.random.Generator | None = None) -> SignalBatch:
         """Return a new batch with the effect added; ``batch`` is not modified.
 
         Parameters
@@ -553,14 +556,15 @@ class TransmissionPath(Effect):
         "gain": ((1.0, 2.0), (3.0, 5.0), (8.0, 12.0)),
     }
 
-    def __init__(self, frequency=3000.0, damping=0.05, gain=5.0, direct_gain=1.0):
+    def __init__(self, frequency: float | Sequence[float] = 3000.0, damping: float | Sequence[float] = 0.05,
+                 gain: float | Sequence[float] = 5.0, direct_gain: float = 1.0) -> None:
         self.frequency = frequency
         self.damping = damping
         self.gain = gain
         self.direct_gain = direct_gain
 
     @_fill_doc
-    def guess(self, sim_batch, real_batch):
+    def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
         """The frequency where the recording's spectrum most exceeds the simulation's, for one resonance.
 
         Level-free (both spectra normalised by their total power); ``{}`` for
@@ -626,7 +630,7 @@ class AdditiveNoise(Effect):
         "colour": ((0.0, 1.0),) * 3,
     }
 
-    def __init__(self, snr_db=20.0, colour=0.0):
+    def __init__(self, snr_db: float = 20.0, colour: float = 0.0) -> None:
         self.snr_db = snr_db
         self.colour = colour
 
@@ -676,13 +680,13 @@ class SpeedFluctuation(Effect):
         "ripple_hz": ((5.0, 40.0),) * 3,
     }
 
-    def __init__(self, ripple_amplitude=0.02, ripple_hz=1.0, walk_std=0.0):
+    def __init__(self, ripple_amplitude: float = 0.02, ripple_hz: float = 1.0, walk_std: float = 0.0) -> None:
         self.ripple_amplitude = ripple_amplitude
         self.ripple_hz = ripple_hz
         self.walk_std = walk_std
 
     @_fill_doc
-    def guess(self, sim_batch, real_batch):
+    def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
         """The ripple's frequency and amplitude, from the phase demodulation of the first mesh harmonic.
 
         See :func:`_speed_ripple`; ``{}`` when the sampling rates or the mesh
@@ -776,7 +780,8 @@ class ShaftModulation(Effect):
         "phase": ((0.0, 2 * np.pi),) * 3,
     }
 
-    def __init__(self, am1=0.1, am2=0.0, pm1=0.0, pm2=0.0, phase=0.0):
+    def __init__(self, am1: float = 0.1, am2: float = 0.0, pm1: float = 0.0, pm2: float = 0.0,
+                 phase: float = 0.0) -> None:
         self.am1 = am1
         self.am2 = am2
         self.pm1 = pm1
@@ -849,7 +854,8 @@ class BearingTone(Effect):
         "jitter": ((0.005, 0.02),) * 3,
     }
 
-    def __init__(self, order=3.57, resonance_hz=4000.0, damping=0.05, amplitude=0.3, jitter=0.01):
+    def __init__(self, order: float = 3.57, resonance_hz: float = 4000.0, damping: float = 0.05, amplitude: float = 0.3,
+                 jitter: float = 0.01) -> None:
         self.order = order
         self.resonance_hz = resonance_hz
         self.damping = damping
@@ -857,7 +863,7 @@ class BearingTone(Effect):
         self.jitter = jitter
 
     @_fill_doc
-    def guess(self, sim_batch, real_batch):
+    def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
         """Defect order, resonance and amplitude as an engineer reads them off the recording.
 
         * ``order``: the envelope order line the recording has and the
@@ -954,7 +960,8 @@ class MainsInterference(Effect):
         "harmonic_decay": ((0.3, 0.7),) * 3,
     }
 
-    def __init__(self, frequency=50.0, amplitude=0.1, n_harmonics=3, harmonic_decay=0.5):
+    def __init__(self, frequency: float = 50.0, amplitude: float = 0.1, n_harmonics: int = 3,
+                 harmonic_decay: float = 0.5) -> None:
         self.frequency = frequency
         self.amplitude = amplitude
         self.n_harmonics = n_harmonics
@@ -1011,14 +1018,14 @@ class SensorBandLimit(Effect):
         "bits": ((14, 16), (10, 12), (6, 8)),
     }
 
-    def __init__(self, cutoff=0.8, clip_level=1.0, bits=16, filter_order=8):
+    def __init__(self, cutoff: float = 0.8, clip_level: float = 1.0, bits: int = 16, filter_order: int = 8) -> None:
         self.cutoff = cutoff
         self.clip_level = clip_level
         self.bits = bits
         self.filter_order = filter_order
 
     @_fill_doc
-    def guess(self, sim_batch, real_batch):
+    def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
         """The anti-alias cutoff, where the recording's spectrum rolls off against the simulation's.
 
         See :func:`_roll_off`; ``{}`` when the recording does not roll off or
@@ -1120,7 +1127,9 @@ class ToothProfileErrors(Effect):
         "spacing_rms": ((0.01, 0.03), (0.05, 0.1), (0.15, 0.25)),
     }
 
-    def __init__(self, amplitude_rms=0.05, spacing_rms=0.05, amplitude_errors=None, spacing_errors=None):
+    def __init__(self, amplitude_rms: float = 0.05, spacing_rms: float = 0.05,
+                 amplitude_errors: Sequence[float] | None = None,
+                 spacing_errors: Sequence[float] | None = None) -> None:
         self.amplitude_rms = amplitude_rms
         self.spacing_rms = spacing_rms
         self.amplitude_errors = amplitude_errors
@@ -1182,7 +1191,7 @@ class ToothProfileErrors(Effect):
     # the (condition, class) columns of the diagnosis (see check_compatible): synchronous averages per group
     _GUESS_GROUPS = ("condition", "severity")
 
-    def guess(self, sim_batch, real_batch):
+    def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
         """The recording's per-tooth errors relative to the simulation, by mesh-harmonic demodulation.
 
         McFadden's amplitude and phase demodulation of the meshing vibration
@@ -1487,8 +1496,8 @@ class BacklashRattle(Effect):
         "damping": ((0.03, 0.08),) * 3,
     }
 
-    def __init__(self, amplitude=0.3, rate=0.5, amplitude_spread=0.5, resonance_hz=3000.0, damping=0.05,
-                 jitter=0.02):
+    def __init__(self, amplitude: float = 0.3, rate: float = 0.5, amplitude_spread: float = 0.5,
+                 resonance_hz: float = 3000.0, damping: float = 0.05, jitter: float = 0.02) -> None:
         self.amplitude = amplitude
         self.rate = rate
         self.amplitude_spread = amplitude_spread

@@ -15,6 +15,9 @@ lines into their sidebands).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 import pandas as pd
 from scipy import signal as sps
@@ -22,6 +25,7 @@ from scipy import stats
 
 from .._validation import ParameterError, ensure_int, validate_type
 from ._measures import mesh_bands
+from ..io._dataset import SignalBatch
 
 __all__ = ["input_samples_per_rev", "mesh_order", "order_spectra", "gap_bands", "gap_features", "relative_power",
            "max_revs"]
@@ -104,7 +108,8 @@ def _channel(batch, channel):
     return x - x.mean(axis=-1, keepdims=True)
 
 
-def order_spectra(batch, *, samples_per_rev=256, channel=0, n_revs=None):
+def order_spectra(batch: SignalBatch, *, samples_per_rev: int = 256, channel: int = 0,
+                  n_revs: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Amplitude order spectrum of every signal, on one shared order axis.
 
     Each signal is resampled to ``samples_per_rev`` samples per revolution at
@@ -189,7 +194,8 @@ def _subtract(lo, hi, covered):
     return out
 
 
-def gap_bands(z1, *, n_harmonics=3, sideband_orders=(1, 2, 3), width=0.5, top=102.4, n_floor_bands=6):
+def gap_bands(z1: float, *, n_harmonics: int = 3, sideband_orders: Sequence[int] = (1, 2, 3), width: float = 0.5,
+              top: float = 102.4, n_floor_bands: int = 6) -> dict[str, Any]:
     """The order bands of :func:`gap_features`, for :func:`~gearpipe.gap.band_log_power_gap`.
 
     Parameters
@@ -245,8 +251,9 @@ def relative_power(amp, orders, top):
     return power / (power[:, used].sum(axis=1, keepdims=True) + _TINY)
 
 
-def gap_features(batch, *, z1=None, n_harmonics=3, sideband_orders=(1, 2, 3), width=0.5, samples_per_rev=256,
-                 n_floor_bands=6, channel=0, n_revs=None):
+def gap_features(batch: SignalBatch, *, z1: float | None = None, n_harmonics: int = 3,
+                 sideband_orders: Sequence[int] = (1, 2, 3), width: float = 0.5, samples_per_rev: int = 256,
+                 n_floor_bands: int = 6, channel: int = 0, n_revs: int | None = None) -> pd.DataFrame:
     """Level-free order-domain features of every signal, for gap measures and calibration.
 
     Parameters

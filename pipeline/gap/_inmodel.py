@@ -31,11 +31,14 @@ from __future__ import annotations
 import abc
 import copy
 import dataclasses
+from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from .._validation import ParameterError
 from ._effects import Effect, register_effect
+from ..io._dataset import SignalBatch
 
 __all__ = ["InModelEffect", "MeshTipRelief", "MeshBacklash", "MeshDamping", "DynamicModel", "FaultGeometry",
            "MeshToothErrors", "resimulate", "generator_config"]
@@ -62,7 +65,7 @@ def generator_config(batch, name="the re-simulation"):
     return copy.deepcopy(gen)
 
 
-def resimulate(batch, changes):
+def resimulate(batch: SignalBatch, changes: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any], str]:
     """The signals of ``batch`` simulated again with its configuration changed by ``changes``.
 
     Parameters
@@ -150,7 +153,7 @@ class InModelEffect(Effect):
     def _changes(self, config):
         """The configuration keys to set, given the batch's configuration."""
 
-    def changed(self, config):
+    def changed(self, config: dict[str, Any]) -> bool:
         """Whether the effect changes ``config`` (False: the batch is returned as it is).
 
         Parameters
@@ -165,7 +168,7 @@ class InModelEffect(Effect):
         changes = self._changes(copy.deepcopy(config))
         return any(config.get(k) != v for k, v in changes.items())
 
-    def describe(self, config=None):
+    def describe(self, config: dict[str, Any] | None = None) -> str:
         """The change in words, for 're-simulate with ...'.
 
         Parameters
@@ -182,7 +185,7 @@ class InModelEffect(Effect):
     def _describe(self, config):
         return ", ".join(f"{k}={v:.3g}" for k, v in self.get_params().items() if isinstance(v, float))
 
-    def guess(self, sim_batch, real_batch):
+    def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
         """Start values from the simulation's own configuration: the search starts at no change.
 
         Parameters
@@ -202,7 +205,7 @@ class InModelEffect(Effect):
     def _guess(self, gen):
         return {}
 
-    def apply(self, batch, *, random_state=None):
+    def apply(self, batch: SignalBatch, *, random_state: int | np.random.Generator | None = None) -> SignalBatch:
         """Return the batch re-simulated with the effect; ``batch`` is not modified.
 
         Parameters
@@ -303,7 +306,8 @@ class MeshTipRelief(InModelEffect):
     benchmark_ranges = {"amount_um": ((3.0, 6.0), (6.0, 12.0), (12.0, 25.0)),
                         "length_fraction": ((0.2, 0.7),) * 3}
 
-    def __init__(self, amount_um=0.0, length_fraction=0.4, kind="linear", on="both"):
+    def __init__(self, amount_um: float = 0.0, length_fraction: float = 0.4, kind: str = "linear",
+                 on: str = "both") -> None:
         self.amount_um = amount_um
         self.length_fraction = length_fraction
         self.kind = kind
@@ -336,7 +340,7 @@ class MeshTipRelief(InModelEffect):
     _RIDGE_FACTORS = (0.5, 2.0)
     _RIDGE_SPAN = 0.15
 
-    def ridge_points(self, config, meta=None):
+    def ridge_points(self, config: dict[str, Any], meta: pd.DataFrame | None = None) -> dict[str, Any]:
         """Where to look along the ridge of a linear relief: another amount, the length out of load kept.
 
         Where a linear relief of amount S over a length r exceeds the static
@@ -396,7 +400,7 @@ class MeshBacklash(InModelEffect):
     log_params = ("backlash_um",)
     benchmark_ranges = {"backlash_um": ((5.0, 20.0), (20.0, 80.0), (80.0, 300.0))}
 
-    def __init__(self, backlash_um=0.0):
+    def __init__(self, backlash_um: float = 0.0) -> None:
         self.backlash_um = backlash_um
 
     def _changes(self, config):
@@ -420,7 +424,7 @@ class MeshDamping(InModelEffect):
     bounds = {"damping_ratio": (0.005, 0.5)}
     benchmark_ranges = {"damping_ratio": ((0.035, 0.05), (0.02, 0.03), (0.008, 0.015))}
 
-    def __init__(self, damping_ratio=0.07):
+    def __init__(self, damping_ratio: float = 0.07) -> None:
         self.damping_ratio = damping_ratio
 
     def _guess(self, gen):
@@ -452,11 +456,11 @@ class DynamicModel(InModelEffect):
     bounds = {"model_index": (0, len(_MODELS) - 1)}
     integer_params = ("model_index",)
 
-    def __init__(self, model_index=0):
+    def __init__(self, model_index: int = 0) -> None:
         self.model_index = model_index
 
     @property
-    def model(self):
+    def model(self) -> str:
         """The model's name."""
         return _MODELS[int(self.model_index)]
 
@@ -488,7 +492,7 @@ class FaultGeometry(InModelEffect):
 
     bounds = {"size_scale": (0.2, 2.0), "extent": (0.05, 1.0)}
 
-    def __init__(self, size_scale=1.0, extent=1.0):
+    def __init__(self, size_scale: float = 1.0, extent: float = 1.0) -> None:
         self.size_scale = size_scale
         self.extent = extent
 
@@ -548,7 +552,7 @@ class MeshToothErrors(InModelEffect):
     log_params = ("pitch_rms_um",)
     benchmark_ranges = {"pitch_rms_um": ((1.0, 3.0), (3.0, 8.0), (8.0, 20.0))}
 
-    def __init__(self, pitch_rms_um=0.0, profile_ratio=0.0, seed=0, on="both"):
+    def __init__(self, pitch_rms_um: float = 0.0, profile_ratio: float = 0.0, seed: int = 0, on: str = "both") -> None:
         self.pitch_rms_um = pitch_rms_um
         self.profile_ratio = profile_ratio
         self.seed = seed

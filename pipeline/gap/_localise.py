@@ -22,10 +22,12 @@ its raw units.
 from __future__ import annotations
 
 import numbers
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from scipy import stats
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_range, ensure_int, validate_type
 from ..features._warnings import warn_external
@@ -178,8 +180,9 @@ def _edges_text(ivs, scale=1.0, fmt=".1f"):
     return ", ".join(f"{lo * scale:{fmt}}-{hi * scale:{fmt}}" for lo, hi in ivs)
 
 
-def localise_bands(sim_spectra, real_spectra, orders, bands, *, z1, hz_per_order=None, n_boot=100, alpha=0.05,
-                   random_state=None):
+def localise_bands(sim_spectra: ArrayLike, real_spectra: ArrayLike, orders: ArrayLike, bands: dict[str, Any], *,
+                   z1: float, hz_per_order: float | None = None, n_boot: int = 100, alpha: float = 0.05,
+                   random_state: int | np.random.Generator | None = None) -> pd.DataFrame:
     """Band log-power gaps of per-signal spectra, with a bootstrap noise floor, the band edges and the strongest line.
 
     Parameters
@@ -326,8 +329,10 @@ def _group_table(Xs, Xr, gs, gr, key, min_per_group, seed):
     return table, _sorted(vs - vr), _sorted(vr - vs), (int(ms.sum()), int(mr.sum())), small
 
 
-def localise_gap(sim_features, real_features, *, sim_meta=None, real_meta=None, condition="condition",
-                 label="severity", n_boot=100, n_repeats=5, min_per_group=5, random_state=0):
+def localise_gap(sim_features: pd.DataFrame | ArrayLike, real_features: pd.DataFrame | ArrayLike, *,
+                 sim_meta: pd.DataFrame | None = None, real_meta: pd.DataFrame | None = None,
+                 condition: str = "condition", label: str = "severity", n_boot: int = 100, n_repeats: int = 5,
+                 min_per_group: int = 5, random_state: int | np.random.Generator | None = 0) -> dict[str, Any]:
     """Say where a gap between a simulated and a recorded feature table lies.
 
     Parameters
@@ -530,7 +535,8 @@ def _part_values(table, name, key, value):
     return pd.Series(vals, index=table[key].to_numpy())
 
 
-def residual_parts(before, after, *, threshold=0.5, min_after=0.0):
+def residual_parts(before: pd.DataFrame, after: pd.DataFrame, *, threshold: float = 0.5,
+                   min_after: float = 0.0) -> pd.DataFrame:
     """The localised parts of a gap that a set of effects did not explain.
 
     Parameters

@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import warnings
 from typing import NamedTuple
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 from scipy.spatial.distance import cdist, pdist
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, check_range, ensure_int
 
@@ -126,7 +129,8 @@ def _mmd2_unbiased(K, a, same=None):
     return within[0] + within[1] - 2 * K[np.ix_(a, b)].mean()
 
 
-def mmd_test(Xs, Xr, *, n_permutations=200, random_state=None):
+def mmd_test(Xs: ArrayLike, Xr: ArrayLike, *, n_permutations: int = 200,
+             random_state: int | np.random.Generator | None = None) -> MMDResult:
     """Kernel two-sample test: unbiased MMD² with an RBF kernel and a permutation p-value.
 
     The test of [Gretton2012]_.
@@ -185,7 +189,9 @@ def mmd_test(Xs, Xr, *, n_permutations=200, random_state=None):
     return MMDResult(float(stat), float(pvalue), sigma)
 
 
-def domain_classifier_auc(Xs, Xr, *, cv=5, random_state=None, groups=None, classifier="logistic"):
+def domain_classifier_auc(Xs: ArrayLike, Xr: ArrayLike, *, cv: int = 5,
+                          random_state: int | np.random.Generator | None = None, groups: ArrayLike | None = None,
+                          classifier: str = "logistic") -> DomainAUCResult:
     """Classifier two-sample test: cross-validated ROC AUC of telling simulated from recorded.
 
     An AUC near 0.5 means the classifier cannot tell the domains apart; near
@@ -279,7 +285,7 @@ def domain_classifier_auc(Xs, Xr, *, cv=5, random_state=None, groups=None, class
     return DomainAUCResult(float(roc_auc_score(y, proba)), np.asarray(fold_aucs))
 
 
-def feature_wasserstein(Xs, Xr, feature_names=None):
+def feature_wasserstein(Xs: ArrayLike, Xr: ArrayLike, feature_names: Sequence[str] | None = None) -> pd.DataFrame:
     """Per-feature 1-D Wasserstein distance, on features scaled by their pooled range.
 
     Parameters
@@ -332,7 +338,8 @@ def _intervals(name, spec):
     return arr
 
 
-def mesh_bands(z1, n_harmonics=3, sideband_orders=(1, 2), width=0.5):
+def mesh_bands(z1: float, n_harmonics: int = 3, sideband_orders: Sequence[float] = (1, 2),
+               width: float = 0.5) -> dict[str, Any]:
     """Named order bands around the mesh harmonics, their sidebands and the broadband floor.
 
     Parameters
@@ -396,7 +403,8 @@ def mesh_bands(z1, n_harmonics=3, sideband_orders=(1, 2), width=0.5):
     return bands
 
 
-def band_log_power_gap(spec_s, spec_r, orders, bands, *, kind="amplitude"):
+def band_log_power_gap(spec_s: ArrayLike, spec_r: ArrayLike, orders: ArrayLike, bands: dict[str, Any], *,
+                       kind: str = "amplitude") -> pd.DataFrame:
     """Log-power difference per named band between averaged simulated and recorded spectra.
 
     Parameters
@@ -463,7 +471,9 @@ def band_log_power_gap(spec_s, spec_r, orders, bands, *, kind="amplitude"):
     return pd.DataFrame(rows)
 
 
-def bootstrap_ci(func, *arrays, n_boot=200, alpha=0.05, random_state=None, groups=None, paired=False):
+def bootstrap_ci(func: Callable[..., Any], *arrays, n_boot: int = 200, alpha: float = 0.05,
+                 random_state: int | np.random.Generator | None = None,
+                 groups: Sequence[ArrayLike | None] | None = None, paired: bool = False) -> tuple[float, float, float]:
     """Percentile bootstrap confidence interval of ``func(*arrays)``.
 
     Parameters
@@ -565,7 +575,9 @@ def _groups_per_class(y, groups):
     return int(frame.groupby("y")["g"].nunique().min())
 
 
-def classifier_gap(Xs, ys, Xr, yr, *, groups_real=None, n_boot=100, alpha=0.05, random_state=None):
+def classifier_gap(Xs: ArrayLike, ys: ArrayLike, Xr: ArrayLike, yr: ArrayLike, *, groups_real: ArrayLike | None = None,
+                   n_boot: int = 100, alpha: float = 0.05,
+                   random_state: int | np.random.Generator | None = None) -> dict[str, Any]:
     """How well a fault classifier trained on simulated features does on the recording.
 
     A standardised logistic regression is trained on the simulated rows and

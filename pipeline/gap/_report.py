@@ -32,12 +32,15 @@ import json
 import math
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from .._validation import ParameterError, check_option, ensure_int, validate_type
 from ..io._atomic import atomic_folder
+from ..tracking._mlflow import Tracker
+from ._diagnose import GapDiagnosis
 
 __all__ = [
     "check_report_target",
@@ -852,7 +855,8 @@ def check_report_target(out_dir, overwrite=False):
     return path
 
 
-def write_report(diagnosis, out_dir, *, overwrite=False, title=None):
+def write_report(diagnosis: GapDiagnosis, out_dir: str | Path, *, overwrite: bool = False,
+                 title: str | None = None) -> Path:
     """Write the report of a gap diagnosis to the folder ``out_dir``, atomically.
 
     The files are written to a temporary sibling folder that is renamed to
@@ -904,8 +908,9 @@ def write_report(diagnosis, out_dir, *, overwrite=False, title=None):
 
 
 # ----------------------------------------------------------------------------- MLflow
-def log_report(diagnosis, tracker, *, run_name="gap-diagnose", params=None, tags=None, metrics=None,
-               report_dir=None):
+def log_report(diagnosis: GapDiagnosis, tracker: Tracker, *, run_name: str = "gap-diagnose",
+               params: dict[str, Any] | None = None, tags: dict[str, Any] | None = None,
+               metrics: dict[str, Any] | None = None, report_dir: str | Path | None = None) -> str:
     """Log a gap diagnosis to one MLflow run: metrics, tables, figures, report.md and diagnosis.json.
 
     Parameters

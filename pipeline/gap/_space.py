@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import numbers
 from typing import NamedTuple
+from collections.abc import Sequence
 
 import numpy as np
 
 from .._validation import ParameterError, check_option
+from ._effects import Effect
 
 __all__ = ["Coordinate", "param_space", "to_params", "LOG_SPAN", "LOG_FLOOR", "NYQUIST_SHARE"]
 
@@ -70,7 +72,8 @@ def _is_real(v):
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
 
-def param_space(effect, params=None, *, fs=None):
+def param_space(effect: Effect, params: str | Sequence[str] | None = None, *,
+                fs: float | None = None) -> list[Coordinate]:
     """The coordinates of an effect's fitted parameters.
 
     Parameters

@@ -10,6 +10,7 @@ accuracy from held-out simulated recordings to the recorded table.
 from __future__ import annotations
 
 from typing import NamedTuple
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -76,8 +77,9 @@ def _shared(sim_values, real_values, what, param):
     return _sorted(shared)
 
 
-def check_compatible(sim_table, real_table, *, label="severity", condition="condition", fs_sim=None,
-                     fs_real=None, min_per_group=10):
+def check_compatible(sim_table: pd.DataFrame, real_table: pd.DataFrame, *, label: str = "severity",
+                     condition: str = "condition", fs_sim: float | None = None, fs_real: float | None = None,
+                     min_per_group: int = 10) -> Compatibility:
     """Check that a simulated and a recorded feature table can be compared.
 
     Parameters
@@ -180,8 +182,10 @@ def _per_class(y_true, y_pred, classes, label):
     return out
 
 
-def task_gap(sim_table, real_table, make_pipeline, *, label="severity", condition="condition", test_size=0.3,
-             random_state=0, fs_sim=None, fs_real=None, min_per_group=10):
+def task_gap(sim_table: pd.DataFrame, real_table: pd.DataFrame, make_pipeline: Any, *, label: str = "severity",
+             condition: str = "condition", test_size: float | int = 0.3,
+             random_state: int | np.random.Generator | None = 0, fs_sim: float | None = None,
+             fs_real: float | None = None, min_per_group: int = 10) -> dict[str, Any]:
     """Accuracy of a classifier trained on simulation: on held-out simulated recordings versus on recordings.
 
     Parameters
