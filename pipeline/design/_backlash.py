@@ -34,6 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, check_range, ensure_int
 
@@ -76,7 +77,7 @@ class BacklashOscillator:
     frequency: float = 1.0
     forcing: str = "error"
 
-    def check(self):
+    def check(self) -> BacklashOscillator:
         """Check every parameter against its range.
 
         Returns
@@ -184,8 +185,9 @@ def _integrate(p, x0, v0, n_periods, steps_per_period, *, record_from=None, tang
     return samples, log_growth
 
 
-def bifurcation(model, parameter, values, *, n_transient=300, n_points=64, steps_per_period=256, x0=0.0, v0=0.0,
-                return_lyapunov=False):
+def bifurcation(model: BacklashOscillator, parameter: str, values: ArrayLike, *, n_transient: int = 300,
+                n_points: int = 64, steps_per_period: int = 256, x0: float = 0.0, v0: float = 0.0,
+                return_lyapunov: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Steady-state Poincare samples of the backlash oscillator over a parameter scan.
 
     Parameters
@@ -231,8 +233,8 @@ def bifurcation(model, parameter, values, *, n_transient=300, n_points=64, steps
     return points
 
 
-def lyapunov_max(model, parameter, values, *, n_transient=300, n_periods=300, steps_per_period=256, x0=0.0,
-                 v0=0.0):
+def lyapunov_max(model: BacklashOscillator, parameter: str, values: ArrayLike, *, n_transient: int = 300,
+                 n_periods: int = 300, steps_per_period: int = 256, x0: float = 0.0, v0: float = 0.0) -> np.ndarray:
     """Largest Lyapunov exponent of the backlash oscillator over a parameter scan (Benettin's method).
 
     Parameters
@@ -260,7 +262,7 @@ def lyapunov_max(model, parameter, values, *, n_transient=300, n_periods=300, st
     return growth / (n_periods * 2 * np.pi / p["frequency"])
 
 
-def count_poincare_points(points, *, tol=1e-3, max_period=16):
+def count_poincare_points(points: np.ndarray, *, tol: float = 1e-3, max_period: int = 16) -> np.ndarray | int:
     """Number of distinct Poincare points per scan value: the period of the motion.
 
     Parameters

@@ -26,12 +26,16 @@ space-filling points within the bounds) guard against a local minimum.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from scipy.linalg import eigh
 from scipy.optimize import least_squares
 from scipy.stats import qmc
+from numpy.typing import ArrayLike
+from scipy.optimize import OptimizeResult
 
 from .._validation import ParameterError, check_option, check_range, ensure_int
 from ..simulate._dynamics import DriveTrain
@@ -64,11 +68,11 @@ class LumpedModel:
     dofs: tuple = ()
 
     @property
-    def parameters(self):
+    def parameters(self) -> tuple[str, ...]:
         """Names of the stiffness parameters, in pattern order."""
         return tuple(self.patterns)
 
-    def stiffness_matrix(self):
+    def stiffness_matrix(self) -> np.ndarray:
         """The stiffness matrix K = sum_p values[p] * patterns[p].
 
         Returns
@@ -82,7 +86,7 @@ class LumpedModel:
             K += self.values[name] * G
         return K
 
-    def with_values(self, **values):
+    def with_values(self, **values) -> LumpedModel:
         """A copy with some parameter values replaced.
 
         Parameters
@@ -117,7 +121,8 @@ def _spring(n, i, j=None, vector=None):
     return np.outer(u, u)
 
 
-def gear_train_model(pair, drive=None, *, mesh_stiffness_value=None):
+def gear_train_model(pair: GearPair, drive: DriveTrain | None = None, *,
+                     mesh_stiffness_value: float | None = None) -> LumpedModel:
     """The 6-DOF geared rotor as a :class:`LumpedModel` at the mean mesh stiffness.
 
     Coordinates: motor, pinion, gear, load angles (rad), pinion and gear
@@ -182,7 +187,8 @@ def _modes(model):
     return lam, phi
 
 
-def natural_frequencies(model, *, return_modes=False):
+def natural_frequencies(model: LumpedModel, *,
+                        return_modes: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Natural frequencies in Hz, ascending (and the mass-normalised mode shapes).
 
     Parameters
@@ -213,7 +219,8 @@ def _check_parameters(model, parameters):
     return parameters
 
 
-def modal_sensitivity(model, parameters=None, *, method="analytic", relative=False, step=1e-6):
+def modal_sensitivity(model: LumpedModel, parameters: Sequence[str] | None = None, *, method: str = "analytic",
+                      relative: bool = False, step: float = 1e-6) -> np.ndarray:
     """Sensitivity of the natural frequencies to stiffness parameters (seed paper eq. 11-12).
 
     Parameters
@@ -285,8 +292,10 @@ class Correction:
     results: list = field(default_factory=list)
 
 
-def correct_model(model, measured_frequencies, parameters, bounds, *, modes=None, method="least_squares", n_starts=4,
-                  n_particles=30, n_iterations=100, random_state=0):
+def correct_model(model: LumpedModel, measured_frequencies: ArrayLike, parameters: Sequence[str],
+                  bounds: dict[str, tuple[float, float]], *, modes: Sequence[int] | None = None,
+                  method: str = "least_squares", n_starts: int = 4, n_particles: int = 30, n_iterations: int = 100,
+                  random_state: int | None = 0) -> Correction:
     """Adjust stiffness parameters so that the computed natural frequencies match measured ones.
 
     Parameters
@@ -387,8 +396,9 @@ def correct_model(model, measured_frequencies, parameters, bounds, *, modes=None
                       nfev=int(sum(r.nfev + (r.get("njev") or 0) for r in results)), results=results)
 
 
-def particle_swarm(func, lower, upper, *, n_particles=30, n_iterations=100, inertia=(0.9, 0.4), c1=2.0, c2=2.0,
-                   random_state=0):
+def particle_swarm(func: Callable[..., Any], lower: np.ndarray, upper: np.ndarray, *, n_particles: int = 30,
+                   n_iterations: int = 100, inertia: tuple[float, float] = (0.9, 0.4), c1: float = 2.0, c2: float = 2.0,
+                   random_state: int | np.random.Generator | None = 0) -> OptimizeResult:
     """Minimise ``func`` in a box by particle swarm with a linearly decreasing inertia (seed paper eq. 13).
 
     The inertia at iteration t is w(t) = w_min + (w_max - w_min)(t_max - t) / t_max: large early for a

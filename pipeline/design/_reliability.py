@@ -33,9 +33,12 @@ and reliability sensitivity analysis. AIAA J. 32(8), 1717-1723.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_range, ensure_int
 from ._modes import LumpedModel, _check_parameters, natural_frequencies
@@ -73,7 +76,7 @@ class Reliability:
     sensitivities: pd.DataFrame
     info: dict = field(default_factory=dict)
 
-    def history(self):
+    def history(self) -> tuple[np.ndarray, np.ndarray]:
         """Running estimate of R and its standard error after each sample, shape (n,) each."""
         safe = self.samples["safe"].to_numpy(float)
         k = np.arange(1, safe.size + 1)
@@ -103,7 +106,8 @@ def _score(d, x):
     return (d.logpdf(x + h) - d.logpdf(x - h)) / (2 * h)
 
 
-def monte_carlo_reliability(limit_state, distributions, *, n=2300, random_state=None):
+def monte_carlo_reliability(limit_state: Callable[..., Any], distributions: dict[str, Any], *, n: int = 2300,
+                            random_state: int | np.random.Generator | None = None) -> Reliability:
     """Monte Carlo reliability P(g(X) > 0) and its sensitivities to the parameters' means and standard deviations.
 
     Parameters
@@ -155,7 +159,9 @@ def monte_carlo_reliability(limit_state, distributions, *, n=2300, random_state=
                        sensitivities=sens)
 
 
-def dynamic_reliability(model, distributions, excitation, *, n=2300, margin=0.1, modes=None, random_state=None):
+def dynamic_reliability(model: LumpedModel, distributions: dict[str, Any], excitation: float | ArrayLike, *,
+                        n: int = 2300, margin: float = 0.1, modes: Sequence[int] | None = None,
+                        random_state: int | np.random.Generator | None = None) -> Reliability:
     """Reliability against resonance of a lumped model with random stiffness parameters.
 
     Parameters

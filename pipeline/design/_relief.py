@@ -9,10 +9,12 @@ relief) once per shape, linear and parabolic, and the better shape wins.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 from scipy.optimize import differential_evolution
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, check_range, ensure_int
 from ..simulate._geometry import GearPair
@@ -78,9 +80,11 @@ def _criterion(name, pair, loads, *, speed, n_points):
     return crit
 
 
-def optimise_relief(pair, loads, *, objective="te_ptp", kinds=("linear", "parabolic"), max_amount=None,
-                    max_length=None, speed=10.0, n_points=256, maxiter=100, popsize=15, tol=1e-6,
-                    random_state=0):
+def optimise_relief(pair: GearPair, loads: float | ArrayLike, *, objective: str = "te_ptp",
+                    kinds: Sequence[str] = ("linear", "parabolic"), max_amount: float | None = None,
+                    max_length: float | None = None, speed: float = 10.0, n_points: int = 256, maxiter: int = 100,
+                    popsize: int = 15, tol: float = 1e-6,
+                    random_state: int | np.random.Generator | None = 0) -> ReliefOptimum:
     """Tip relief of pinion and gear minimising the transmission error over a load range.
 
     Parameters

@@ -18,8 +18,10 @@ transmission error over whole mesh periods after the transient.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, check_option, check_range, ensure_int
 from ..simulate._dynamics import Case, simulate_gear_vibration
@@ -47,7 +49,7 @@ class PairRelief:
     pinion: TipRelief | None = None
     gear: TipRelief | None = None
 
-    def check(self, pair):
+    def check(self, pair: GearPair) -> PairRelief:
         """Check each side's relief against the pair (see :meth:`TipRelief.check`).
 
         Parameters
@@ -73,7 +75,7 @@ class PairRelief:
             which.check(pair)
         return self
 
-    def deviation(self, pair, s):
+    def deviation(self, pair: GearPair, s: ArrayLike) -> np.ndarray:
         """Profile deviation in m of a pair at line-of-action positions ``s`` (from T1).
 
         Parameters
@@ -95,7 +97,7 @@ class PairRelief:
         return out
 
     @classmethod
-    def from_vector(cls, x, kind="parabolic"):
+    def from_vector(cls, x: ArrayLike, kind: str = "parabolic") -> PairRelief:
         """From ``[amount_pinion, length_pinion, amount_gear, length_gear]`` in m.
 
         Parameters
@@ -112,7 +114,7 @@ class PairRelief:
         a1, l1, a2, l2 = (float(v) for v in x)
         return cls(TipRelief(a1, l1, kind, "pinion"), TipRelief(a2, l2, kind, "gear"))
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The two reliefs as a dict (None for a side without relief).
 
         Returns
@@ -123,7 +125,7 @@ class PairRelief:
                 "gear": None if self.gear is None else asdict(self.gear)}
 
 
-def seed_pair(**overrides):
+def seed_pair(**overrides) -> GearPair:
     """The gear pair of the seed paper's Table 3: m 2.5 mm, z 47/61, face width 21 mm.
 
     Masses and inertias are those of solid steel discs (7850 kg/m^3) of the
@@ -183,8 +185,10 @@ def _static_te(pair, u, k, relief, force):
     return np.where(one <= e_hi, one, both)
 
 
-def transmission_error(pair, load, *, relief=None, kind="static", n_points=512, speed=10.0, fs=None, n_meshes=8,
-                       damping_ratio=0.07, backlash=1e-4):
+def transmission_error(pair: GearPair, load: float | ArrayLike, *, relief: TipRelief | PairRelief | None = None,
+                       kind: str = "static", n_points: int = 512, speed: float = 10.0, fs: float | None = None,
+                       n_meshes: int = 8, damping_ratio: float = 0.07,
+                       backlash: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
     """Loaded transmission error over one mesh period (static) or several (dynamic).
 
     Parameters
@@ -249,7 +253,7 @@ def transmission_error(pair, load, *, relief=None, kind="static", n_points=512, 
     return (res.dte[0] if scalar else res.dte), res.angle[0]
 
 
-def te_fluctuation(te, *, axis=-1):
+def te_fluctuation(te: ArrayLike, *, axis: int = -1) -> np.ndarray:
     """Peak-to-peak transmission error: the seed paper's "maximum fluctuation" (Fig. 8).
 
     Parameters
@@ -273,7 +277,7 @@ def te_fluctuation(te, *, axis=-1):
     return np.ptp(te, axis=axis)
 
 
-def te_step_ratio(te, *, axis=-1):
+def te_step_ratio(te: ArrayLike, *, axis: int = -1) -> np.ndarray:
     """Largest jump between neighbouring samples over the peak-to-peak, on a periodic curve.
 
     Measures the single/double-contact steps of the TE: near 1 when the
