@@ -5,7 +5,12 @@ return it; nothing is shown or saved here.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from .simulate._faults import RootCrack, Spall, ToothChip
+from .simulate._geometry import GearPair
+
 
 __all__ = ["plot_mesh_stiffness", "plot_spectrum"]
 
@@ -18,7 +23,8 @@ def _axes(ax):
     return ax
 
 
-def plot_mesh_stiffness(pair, faults=None, *, revolutions=1.0, ax=None):
+def plot_mesh_stiffness(pair: GearPair, faults: dict[str, RootCrack | Spall | ToothChip] | None = None, *,
+                        revolutions: float = 1.0, ax: Any | None = None) -> Any:
     """Mesh stiffness against pinion angle, healthy and with each fault.
 
     Parameters
@@ -45,7 +51,8 @@ def plot_mesh_stiffness(pair, faults=None, *, revolutions=1.0, ax=None):
     return ax
 
 
-def plot_spectrum(x, fs, *, labels=None, orders_of=None, max_freq=None, ax=None):
+def plot_spectrum(x: np.ndarray, fs: float, *, labels: list[str] | None = None, orders_of: float | None = None,
+                  max_freq: float | None = None, ax: Any | None = None) -> Any:
     """Amplitude spectra (Hann window) of one or more signals, in dB.
 
     Parameters
