@@ -156,14 +156,18 @@ def add_benchmark(gap_subparsers):
                         "(--jobs is then ignored; the results are the same)")
     p.add_argument("--no-hidden", action="store_true", help="skip the hidden-effect cases (run the controls only)")
     p.add_argument("--controls", default="null,square_law,notch,tip_relief,model_6dof",
-                   help="comma-separated control cases (null, square_law, notch: no effect may be named) and "
-                        "in-model cases (tip_relief, model_6dof, tooth_errors: the in-model candidate must be "
-                        "named), or 'none' (default: the first five)")
+                   help="comma-separated control cases (null, square_law, notch, foreign_line, random_am: no "
+                        "effect may be named) and in-model cases (tip_relief, model_6dof, tooth_errors: the "
+                        "in-model candidate must be named), or 'none' "
+                        "(default: null,square_law,notch,tip_relief,model_6dof)")
     p.add_argument("--candidates", default="all", choices=("all", "library"),
                    help="candidates of every diagnosis: the library and the in-model effects (all), or the "
                         "post-processing library alone (library; much faster: nothing is re-simulated)")
     p.add_argument("--control-sizes", default="36,72,144", metavar="N,...",
                    help="signals a side of the controls (default: 36,72,144)")
+    p.add_argument("--control-seeds", default="0", metavar="S,...",
+                   help="comma-separated seeds of the controls: each gives every control case and size its own "
+                        "independent simulation and 'recording' (default: 0)")
     p.add_argument("--out", help="also write the table of cases to this CSV file (the controls to *-controls.csv)")
     p.add_argument("--no-tracking", action="store_true", help="do not log to MLflow")
     add_tracking_args(p)
@@ -184,6 +188,20 @@ def _control_names(text):
     return names
 
 
+def _control_seeds(text):
+    """The seeds of --control-seeds: distinct integers >= 0."""
+    from .._validation import ParameterError
+
+    message = f"--control-seeds must be comma-separated distinct integers >= 0 (e.g. 0,1,2), got {text!r}."
+    try:
+        seeds = parse_list(text, int) or []
+    except ParameterError:
+        raise ParameterError(message) from None
+    if not seeds or min(seeds) < 0 or len(set(seeds)) < len(seeds):
+        raise ParameterError(message)
+    return seeds
+
+
 def run_benchmark(args):
     from .._parallel import connect
     from ..gap._benchmark import BENCHMARK_CONFIG
@@ -197,6 +215,7 @@ def run_benchmark(args):
             raise FileExistsError(f"{path} exists; choose another --out file (the benchmark does not overwrite).")
     strengths = [int(s) for s in parse_list(args.strengths)]
     seeds = [int(s) for s in parse_list(args.seeds)]
+    control_seeds = _control_seeds(args.control_seeds)
     tr = None
     if not args.no_tracking:
         tr = tracker(args)
@@ -204,13 +223,15 @@ def run_benchmark(args):
     config = dict(BENCHMARK_CONFIG, repetitions=args.repetitions)
     client, owned = (None, False) if args.scheduler is None else connect(args.scheduler)  # one client for both parts
     try:
-        return _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seeds, out_controls, client)
+        return _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seeds, out_controls, client,
+                                control_seeds)
     finally:
         if owned:
             client.close()
 
 
-def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seeds, out_controls, client):
+def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seeds, out_controls, client,
+                     control_seeds=(0,)):
     """The hidden-effect cases, then the controls: print, write, log (``run_benchmark``'s work)."""
     from ..gap import EFFECTS
     from ..gap._benchmark import (benchmark_batches, control_benchmark, format_benchmark, format_controls,
@@ -237,10 +258,11 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
             print(f"cases written to {args.out}")
     if controls:
         def show_control(row):
-            print(f"{'control ' + row['case']:>20s} {row['n_side']} a side: {row['status']} ({row['verdict']}), "
+            print(f"{'control ' + row['case']:>20s} {row['n_side']} a side, seed {row['seed']}: {row['status']} "
+                  f"({row['verdict']}), "
                   f"MMD p {row['pvalue_baseline']:.3f} ({row['seconds']:.0f} s)", flush=True)
 
-        ctrl = control_benchmark(sizes=sizes, cases=controls, seeds=seeds[:1], measure=args.measure,
+        ctrl = control_benchmark(sizes=sizes, cases=controls, seeds=control_seeds, measure=args.measure,
                                  budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control,
                                  client=client, effects=candidates)
         print()
@@ -256,6 +278,7 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
         params = {"effects": effects if effects is not None else "all", "strengths": strengths, "seeds": seeds,
                   "measure": args.measure, "budget": args.budget, "n_boot": args.n_boot, "config": config,
                   "jobs": args.jobs, "scheduler": args.scheduler, "controls": controls, "control_sizes": sizes,
+                  "control_seeds": control_seeds,
                   "candidates": args.candidates}
         run_id = log_benchmark(cases, tr, params=params, controls=ctrl)
         print(f"MLflow run {run_id} (experiment {args.experiment!r}, store {tr.uri})")

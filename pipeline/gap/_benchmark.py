@@ -328,7 +328,15 @@ CONTROL_CASES = {
     "null": "another seed of the same design (no gap)",
     "square_law": "a square-law sensor nonlinearity, x + 0.3 x^2 / rms(x) (even harmonics, skewness)",
     "notch": "a transmission anti-resonance: a notch of Q 3 at 3.62 times the mesh frequency",
+    "foreign_line": "another machine on the drive (a belt-driven pump, 3 vanes at 1.79 x the input speed): "
+                    "lines at order 5.37 of the input shaft and its 2nd and 3rd harmonics, 0.2, 0.1 and 0.05 "
+                    "of the signal RMS, random phases",
+    "random_am": "a random load: the signal times 1 + 0.3 g(t), g a unit-RMS Gaussian process low-passed at "
+                 "8 shaft orders, drawn afresh for every signal (no period of any shaft)",
 }
+#: Where each case's diagnosis seed comes from (see ``_run_control``): new cases go last, so the others keep theirs.
+_CASE_SEED_ORDER = ("null", "square_law", "notch", "tip_relief", "model_6dof", "tooth_errors", "foreign_line",
+                    "random_am")
 #: Hidden in-mesh differences that an in-model candidate represents: case -> (description, the effect to name).
 IN_MODEL_CASES = {
     "tip_relief": ("the simulator's linear tip relief, 10 um over 3 mm, on both gears", "MeshTipRelief"),
@@ -362,14 +370,59 @@ def _control_recording(case, real_base, cfg, seed):
     if case == "tooth_errors":
         return generate_batch(dict(cfg, seed=seed + 1, tooth_errors={"pitch_rms_um": 5.0, "seed": 0}), progress=False)
     x = np.asarray(real_base.signals, dtype=float)
+    rng = np.random.default_rng([seed, _CASE_SEED_ORDER.index(case)])  # the random draws of this case and seed
     if case == "square_law":
         rms = np.sqrt(np.mean(x**2, axis=-1, keepdims=True))
         y = x + 0.3 * x**2 / rms
+    elif case == "foreign_line":
+        y = x + _foreign_lines(x, real_base, rng)
+    elif case == "random_am":
+        y = x * (1 + 0.3 * _random_load(x, real_base, rng))
     else:
         f0 = 3.62 * float(real_base.meta["mesh_hz"].median())
         b, a = sps.iirnotch(f0, 3.0, fs=float(real_base.fs))
         y = sps.filtfilt(b, a, x, axis=-1)
     return dataclasses.replace(real_base, signals=y.astype(real_base.signals.dtype))
+
+
+def _foreign_lines(x, batch, rng, *, order=5.37, amplitudes=(0.2, 0.1, 0.05)):
+    """Lines locked to the input shaft at ``order`` and its harmonics, peak ``amplitudes`` times the RMS of ``x``.
+
+    A source no effect of the library holds: a steady line series at a
+    non-integer order (the bearing tone's are impacts ringing a resonance,
+    the mains lines are fixed in Hz at 40-70 Hz, the rest sit at integer
+    orders).  Every harmonic has a random phase per signal.
+    """
+    from ._effects import _per_signal, _rms, _shaft_angle
+
+    theta, _ = _shaft_angle(batch, "foreign_line")
+    rms = _rms(x)
+    out = np.zeros_like(x)
+    for h, amp in enumerate(amplitudes, start=1):
+        phase = rng.uniform(0, 2 * np.pi, size=(len(x), 1))
+        out += amp * rms * _per_signal(np.cos(h * order * theta + phase), x)
+    return out
+
+
+def _random_load(x, batch, rng, *, cutoff_orders=8.0):
+    """A unit-RMS Gaussian process per signal, low-passed at ``cutoff_orders`` times the shaft speed.
+
+    Multiplied onto a signal it is an amplitude modulation with no period of
+    any shaft (the library's modulations, shaft modulation and tooth errors,
+    repeat every revolution).
+    """
+    from scipy import signal as sps
+
+    from ._effects import _per_signal, _shaft_angle
+
+    _, speed = _shaft_angle(batch, "random_am")
+    fs = float(batch.fs)
+    g = np.empty(x.shape[:1] + x.shape[-1:])
+    for i, f_shaft in enumerate(speed):  # a 4th-order Butterworth, forwards and backwards (zero phase)
+        sos = sps.butter(4, cutoff_orders * f_shaft, fs=fs, output="sos")
+        g[i] = sps.sosfiltfilt(sos, rng.standard_normal(x.shape[-1]))
+    g -= g.mean(axis=-1, keepdims=True)
+    return _per_signal(g / np.sqrt(np.mean(g**2, axis=-1, keepdims=True)), x)
 
 
 def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=(0,), measure="mmd", budget=40,
@@ -393,6 +446,13 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
     cases : sequence of str
         Names in :data:`CONTROL_CASES` and :data:`IN_MODEL_CASES`.
     seeds : sequence of int, default=(0,)
+        One row per case, size and seed.  Every seed has its own simulation
+        and 'recording' base, independent of the other seeds' (their grids
+        are seeded ``2 * seed`` and ``2 * seed + 1``), as are the random
+        draws of a case (``foreign_line``'s phases, ``random_am``'s process)
+        and the seed of its diagnosis; within one seed, the cases share the
+        two batches, and the sizes are nested (the first repetitions of a
+        larger size are those of a smaller one).
     measure, budget, n_boot
         Passed to :func:`diagnose_gap`.
     n_jobs : int, default=1
@@ -480,7 +540,7 @@ def _in_model_ridge_error(case, named, sim):
 
 def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None):
     t0 = time.perf_counter()
-    case_seed = 7919 * seed + 31 * n + (list(CONTROL_CASES) + list(IN_MODEL_CASES)).index(case)
+    case_seed = 7919 * seed + 31 * n + _CASE_SEED_ORDER.index(case)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         d = diagnose_gap(sim, real, effects=effects, measure=measure, budget=budget, n_boot=n_boot,
