@@ -564,6 +564,13 @@ def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None
     }
 
 
+def _upper_bound(k, n, confidence=0.95):
+    """Exact (Clopper-Pearson) one-sided upper confidence bound of a rate of ``k`` in ``n``."""
+    from scipy import stats
+
+    return 1.0 if k >= n else float(stats.beta.ppf(confidence, k + 1, n - k))
+
+
 def summarise_controls(controls):
     """False-named rate per size (and in all), and the share of null cases answered 'no significant gap'.
 
@@ -571,17 +578,24 @@ def summarise_controls(controls):
     -------
     pandas.DataFrame
         Index: the sizes and ``'all'``; columns ``false_named_rate``,
-        ``n_cases``, ``null_no_gap_rate`` (NaN without null cases), ``passed``
-        (false-named rate <= :data:`FALSE_NAMED_TARGET`).
+        ``false_named`` (how many named an effect), ``n_cases``,
+        ``false_named_upper`` (the exact one-sided 95 % upper confidence
+        bound of the rate, Clopper-Pearson), ``null_no_gap_rate`` (NaN
+        without null cases), ``passed`` (false-named rate <=
+        :data:`FALSE_NAMED_TARGET`) and ``shown`` (the upper bound is: the
+        cases are enough to show the target; with no false naming that
+        takes 59 cases).
     """
     if "expected" in controls.columns:  # the in-model cases should name an effect: not controls
         controls = controls[controls["expected"].fillna("") == ""]
 
     def rates(df):
         null = df[df["case"] == "null"]
-        return {"false_named_rate": float(df["named"].mean()), "n_cases": int(len(df)),
+        k, n = int(df["named"].sum()), int(len(df))
+        upper = _upper_bound(k, n)
+        return {"false_named_rate": k / n, "false_named": k, "n_cases": n, "false_named_upper": upper,
                 "null_no_gap_rate": float(null["no_gap"].mean()) if len(null) else np.nan,
-                "passed": bool(df["named"].mean() <= FALSE_NAMED_TARGET)}
+                "passed": bool(k / n <= FALSE_NAMED_TARGET), "shown": bool(upper <= FALSE_NAMED_TARGET)}
 
     table = {int(n): rates(df) for n, df in controls.groupby("n_side")}
     table["all"] = rates(controls)
@@ -593,5 +607,6 @@ def format_controls(controls):
     cols = ["case", "n_side", "seed", "status", "verdict", "pvalue_baseline", "auc_baseline", "best", "best_low"]
     cols += [c for c in ("correct", "param_error", "ridge_error", "unidentified") if c in controls.columns]
     return "\n".join([controls[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"), "",
-                      f"false-named rate per size (target <= {FALSE_NAMED_TARGET:g} at every size):",
+                      f"false-named rate per size (target <= {FALSE_NAMED_TARGET:g} at every size; "
+                      "false_named_upper: its exact one-sided 95 % upper bound):",
                       summarise_controls(controls).to_string(float_format=lambda v: f"{v:.3f}")])

@@ -124,3 +124,25 @@ def test_cli_passes_control_seeds(monkeypatch, capsys):
 def test_unknown_case_is_refused():
     with pytest.raises(ParameterError, match="Unknown control"):
         control_benchmark(cases=("foreign",))
+
+
+def test_false_named_rate_with_its_exact_upper_bound():
+    import pandas as pd
+
+    from gearpipe.gap._benchmark import summarise_controls
+
+    def rows(n, k):
+        return pd.DataFrame({"case": ["null"] * n, "n_side": [36] * n, "named": [True] * k + [False] * (n - k),
+                             "no_gap": [False] * k + [True] * (n - k)})
+
+    for n in (3, 58, 59):  # no false naming: the bound is 1 - 0.05^(1/n), below 5 % from 59 cases on
+        r = summarise_controls(rows(n, 0)).loc[36]
+        assert r["false_named"] == 0 and r["n_cases"] == n
+        assert r["false_named_upper"] == pytest.approx(1 - 0.05 ** (1 / n))
+        assert r["shown"] == (n >= 59) and r["passed"]
+    r = summarise_controls(rows(20, 1)).loc[36]
+    from scipy import stats  # one in 20: P(X <= 1) = 5 % at the bound
+
+    assert stats.binom.cdf(1, 20, r["false_named_upper"]) == pytest.approx(0.05)
+    assert r["false_named_rate"] == 0.05 and r["passed"] and not r["shown"]
+    assert summarise_controls(rows(2, 2)).loc[36, "false_named_upper"] == 1.0
