@@ -259,8 +259,8 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
     if controls:
         def show_control(row):
             print(f"{'control ' + row['case']:>20s} {row['n_side']} a side, seed {row['seed']}: {row['status']} "
-                  f"({row['verdict']}), "
-                  f"MMD p {row['pvalue_baseline']:.3f} ({row['seconds']:.0f} s)", flush=True)
+                  f"({row['verdict']}), MMD p {row['pvalue_baseline']:.3f}, best {row['best'] or '-'} "
+                  f"[{row['best_low']:.2f}] ({row['seconds']:.0f} s)", flush=True)
 
         ctrl = control_benchmark(sizes=sizes, cases=controls, seeds=control_seeds, measure=args.measure,
                                  budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control,

@@ -134,6 +134,10 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         effect is the hidden one), ``top_ranked`` (the ranking's first row
         is), ``true_shrinkage`` and ``true_low`` (the hidden effect's own
         calibrated MMD shrinkage and the lower end of its interval),
+        ``true_shrinkage_auc``, ``true_auc_agrees`` and ``true_new_gaps``
+        (its shrinkage of the domain AUC's excess, whether the domain
+        classifier agrees with it, and the features it opens a new gap in,
+        comma-separated: why a well-calibrated hidden effect was refused),
         ``best_other`` and ``best_other_low`` (the best other candidate and
         its lower end: what leave-one-out sees), ``shrinkage_mmd``, ``shrinkage_auc`` (of the verdict's
         effects; 0 when unexplained), ``baseline_mmd``, ``baseline_auc``,
@@ -229,6 +233,9 @@ def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boo
         "top_ranked": str(d.ranking.iloc[0]["effect"]) == name,
         "true_shrinkage": float(ranking.loc[name, "shrinkage"]),
         "true_low": float(ranking.loc[name, "shrinkage_low"]),
+        "true_shrinkage_auc": float(ranking.loc[name, "shrinkage_auc"]),
+        "true_auc_agrees": bool(ranking.loc[name, "auc_agrees"]),
+        "true_new_gaps": ",".join(map(str, ranking.loc[name, "new_gaps"] or [])),
         "best_other": str(rest.iloc[0]["effect"]) if len(rest) else "",
         "best_other_low": float(rest.iloc[0]["shrinkage_low"]) if len(rest) else np.nan,
         "shrinkage_mmd": float(d.measures.loc["mmd", "shrinkage"]),

@@ -43,6 +43,9 @@ def test_independent_recording_base(batches):
 def test_hidden_effects_are_named_and_left_out_ones_flagged(cases):
     assert list(cases["effect"]) == HIDDEN
     assert cases["named"].all(), cases[["effect", "verdict"]]
+    # named: the classifier agreed and no new gap opened (what the row says of a refusal)
+    assert cases["true_auc_agrees"].all() and (cases["true_new_gaps"] == "").all()
+    assert cases["true_shrinkage_auc"].notna().all()
     assert (cases["shrinkage_mmd"] > 0.7).all()
     assert cases["loo_flagged"].all(), cases[["effect", "loo_verdict", "best_other_low"]]
     assert cases["located"].all()
