@@ -134,6 +134,10 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         effect is the hidden one), ``top_ranked`` (the ranking's first row
         is), ``true_shrinkage`` and ``true_low`` (the hidden effect's own
         calibrated MMD shrinkage and the lower end of its interval),
+        ``true_shrinkage_auc``, ``true_auc_agrees`` and ``true_new_gaps``
+        (its shrinkage of the domain AUC's excess, whether the domain
+        classifier agrees with it, and the features it opens a new gap in,
+        comma-separated: why a well-calibrated hidden effect was refused),
         ``best_other`` and ``best_other_low`` (the best other candidate and
         its lower end: what leave-one-out sees), ``shrinkage_mmd``, ``shrinkage_auc`` (of the verdict's
         effects; 0 when unexplained), ``baseline_mmd``, ``baseline_auc``,
@@ -229,6 +233,9 @@ def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boo
         "top_ranked": str(d.ranking.iloc[0]["effect"]) == name,
         "true_shrinkage": float(ranking.loc[name, "shrinkage"]),
         "true_low": float(ranking.loc[name, "shrinkage_low"]),
+        "true_shrinkage_auc": float(ranking.loc[name, "shrinkage_auc"]),
+        "true_auc_agrees": bool(ranking.loc[name, "auc_agrees"]),
+        "true_new_gaps": ",".join(map(str, ranking.loc[name, "new_gaps"] or [])),
         "best_other": str(rest.iloc[0]["effect"]) if len(rest) else "",
         "best_other_low": float(rest.iloc[0]["shrinkage_low"]) if len(rest) else np.nan,
         "shrinkage_mmd": float(d.measures.loc["mmd", "shrinkage"]),
@@ -328,7 +335,15 @@ CONTROL_CASES = {
     "null": "another seed of the same design (no gap)",
     "square_law": "a square-law sensor nonlinearity, x + 0.3 x^2 / rms(x) (even harmonics, skewness)",
     "notch": "a transmission anti-resonance: a notch of Q 3 at 3.62 times the mesh frequency",
+    "foreign_line": "another machine on the drive (a belt-driven pump, 3 vanes at 1.79 x the input speed): "
+                    "lines at order 5.37 of the input shaft and its 2nd and 3rd harmonics, 0.2, 0.1 and 0.05 "
+                    "of the signal RMS, random phases",
+    "random_am": "a random load: the signal times 1 + 0.3 g(t), g a unit-RMS Gaussian process low-passed at "
+                 "8 shaft orders, drawn afresh for every signal (no period of any shaft)",
 }
+#: Where each case's diagnosis seed comes from (see ``_run_control``): new cases go last, so the others keep theirs.
+_CASE_SEED_ORDER = ("null", "square_law", "notch", "tip_relief", "model_6dof", "tooth_errors", "foreign_line",
+                    "random_am")
 #: Hidden in-mesh differences that an in-model candidate represents: case -> (description, the effect to name).
 IN_MODEL_CASES = {
     "tip_relief": ("the simulator's linear tip relief, 10 um over 3 mm, on both gears (far above the static "
@@ -369,14 +384,59 @@ def _control_recording(case, real_base, cfg, seed):
     if case == "tooth_errors":
         return generate_batch(dict(cfg, seed=seed + 1, tooth_errors={"pitch_rms_um": 5.0, "seed": 0}), progress=False)
     x = np.asarray(real_base.signals, dtype=float)
+    rng = np.random.default_rng([seed, _CASE_SEED_ORDER.index(case)])  # the random draws of this case and seed
     if case == "square_law":
         rms = np.sqrt(np.mean(x**2, axis=-1, keepdims=True))
         y = x + 0.3 * x**2 / rms
+    elif case == "foreign_line":
+        y = x + _foreign_lines(x, real_base, rng)
+    elif case == "random_am":
+        y = x * (1 + 0.3 * _random_load(x, real_base, rng))
     else:
         f0 = 3.62 * float(real_base.meta["mesh_hz"].median())
         b, a = sps.iirnotch(f0, 3.0, fs=float(real_base.fs))
         y = sps.filtfilt(b, a, x, axis=-1)
     return dataclasses.replace(real_base, signals=y.astype(real_base.signals.dtype))
+
+
+def _foreign_lines(x, batch, rng, *, order=5.37, amplitudes=(0.2, 0.1, 0.05)):
+    """Lines locked to the input shaft at ``order`` and its harmonics, peak ``amplitudes`` times the RMS of ``x``.
+
+    A source no effect of the library holds: a steady line series at a
+    non-integer order (the bearing tone's are impacts ringing a resonance,
+    the mains lines are fixed in Hz at 40-70 Hz, the rest sit at integer
+    orders).  Every harmonic has a random phase per signal.
+    """
+    from ._effects import _per_signal, _rms, _shaft_angle
+
+    theta, _ = _shaft_angle(batch, "foreign_line")
+    rms = _rms(x)
+    out = np.zeros_like(x)
+    for h, amp in enumerate(amplitudes, start=1):
+        phase = rng.uniform(0, 2 * np.pi, size=(len(x), 1))
+        out += amp * rms * _per_signal(np.cos(h * order * theta + phase), x)
+    return out
+
+
+def _random_load(x, batch, rng, *, cutoff_orders=8.0):
+    """A unit-RMS Gaussian process per signal, low-passed at ``cutoff_orders`` times the shaft speed.
+
+    Multiplied onto a signal it is an amplitude modulation with no period of
+    any shaft (the library's modulations, shaft modulation and tooth errors,
+    repeat every revolution).
+    """
+    from scipy import signal as sps
+
+    from ._effects import _per_signal, _shaft_angle
+
+    _, speed = _shaft_angle(batch, "random_am")
+    fs = float(batch.fs)
+    g = np.empty(x.shape[:1] + x.shape[-1:])
+    for i, f_shaft in enumerate(speed):  # a 4th-order Butterworth, forwards and backwards (zero phase)
+        sos = sps.butter(4, cutoff_orders * f_shaft, fs=fs, output="sos")
+        g[i] = sps.sosfiltfilt(sos, rng.standard_normal(x.shape[-1]))
+    g -= g.mean(axis=-1, keepdims=True)
+    return _per_signal(g / np.sqrt(np.mean(g**2, axis=-1, keepdims=True)), x)
 
 
 def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=(0,), measure="mmd", budget=40,
@@ -400,6 +460,13 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
     cases : sequence of str
         Names in :data:`CONTROL_CASES` and :data:`IN_MODEL_CASES`.
     seeds : sequence of int, default=(0,)
+        One row per case, size and seed.  Every seed has its own simulation
+        and 'recording' base, independent of the other seeds' (their grids
+        are seeded ``2 * seed`` and ``2 * seed + 1``), as are the random
+        draws of a case (``foreign_line``'s phases, ``random_am``'s process)
+        and the seed of its diagnosis; within one seed, the cases share the
+        two batches, and the sizes are nested (the first repetitions of a
+        larger size are those of a smaller one).
     measure, budget, n_boot
         Passed to :func:`diagnose_gap`.
     n_jobs : int, default=1
@@ -537,7 +604,7 @@ def _refusal(ranking, min_shrinkage):
 
 def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None):
     t0 = time.perf_counter()
-    case_seed = 7919 * seed + 31 * n + (list(CONTROL_CASES) + list(IN_MODEL_CASES)).index(case)
+    case_seed = 7919 * seed + 31 * n + _CASE_SEED_ORDER.index(case)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         d = diagnose_gap(sim, real, effects=effects, measure=measure, budget=budget, n_boot=n_boot,
@@ -567,6 +634,13 @@ def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None
     }
 
 
+def _upper_bound(k, n, confidence=0.95):
+    """Exact (Clopper-Pearson) one-sided upper confidence bound of a rate of ``k`` in ``n``."""
+    from scipy import stats
+
+    return 1.0 if k >= n else float(stats.beta.ppf(confidence, k + 1, n - k))
+
+
 def summarise_controls(controls):
     """False-named rate per size (and in all), and the share of null cases answered 'no significant gap'.
 
@@ -574,17 +648,24 @@ def summarise_controls(controls):
     -------
     pandas.DataFrame
         Index: the sizes and ``'all'``; columns ``false_named_rate``,
-        ``n_cases``, ``null_no_gap_rate`` (NaN without null cases), ``passed``
-        (false-named rate <= :data:`FALSE_NAMED_TARGET`).
+        ``false_named`` (how many named an effect), ``n_cases``,
+        ``false_named_upper`` (the exact one-sided 95 % upper confidence
+        bound of the rate, Clopper-Pearson), ``null_no_gap_rate`` (NaN
+        without null cases), ``passed`` (false-named rate <=
+        :data:`FALSE_NAMED_TARGET`) and ``shown`` (the upper bound is: the
+        cases are enough to show the target; with no false naming that
+        takes 59 cases).
     """
     if "expected" in controls.columns:  # the in-model cases should name an effect: not controls
         controls = controls[controls["expected"].fillna("") == ""]
 
     def rates(df):
         null = df[df["case"] == "null"]
-        return {"false_named_rate": float(df["named"].mean()), "n_cases": int(len(df)),
+        k, n = int(df["named"].sum()), int(len(df))
+        upper = _upper_bound(k, n)
+        return {"false_named_rate": k / n, "false_named": k, "n_cases": n, "false_named_upper": upper,
                 "null_no_gap_rate": float(null["no_gap"].mean()) if len(null) else np.nan,
-                "passed": bool(df["named"].mean() <= FALSE_NAMED_TARGET)}
+                "passed": bool(k / n <= FALSE_NAMED_TARGET), "shown": bool(upper <= FALSE_NAMED_TARGET)}
 
     table = {int(n): rates(df) for n, df in controls.groupby("n_side")}
     table["all"] = rates(controls)
@@ -597,5 +678,6 @@ def format_controls(controls):
     cols += [c for c in ("best_refused", "correct", "expected_low", "expected_errors", "param_error", "ridge_error",
                          "unidentified") if c in controls.columns]
     return "\n".join([controls[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"), "",
-                      f"false-named rate per size (target <= {FALSE_NAMED_TARGET:g} at every size):",
+                      f"false-named rate per size (target <= {FALSE_NAMED_TARGET:g} at every size; "
+                      "false_named_upper: its exact one-sided 95 % upper bound):",
                       summarise_controls(controls).to_string(float_format=lambda v: f"{v:.3f}")])
