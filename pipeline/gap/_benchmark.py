@@ -341,13 +341,14 @@ CONTROL_CASES = {
     "random_am": "a random load: the signal times 1 + 0.3 g(t), g a unit-RMS Gaussian process low-passed at "
                  "8 shaft orders, drawn afresh for every signal (no period of any shaft)",
 }
-#: Where each case's diagnosis seed comes from (see ``_run_control``): new cases go last, so the others keep theirs.
-_CASE_SEED_ORDER = ("null", "square_law", "notch", "tip_relief", "model_6dof", "tooth_errors", "foreign_line",
-                    "random_am")
+#: Each case's index in its seeds (``_run_control``, ``_control_recording``): fixed, so a new case leaves the others' seeds.
+_CASE_SEED_ORDER = {"null": 0, "square_law": 1, "notch": 2, "tip_relief": 3, "model_6dof": 4, "tooth_errors": 5,
+                    "foreign_line": 6, "random_am": 7,
+                    "tip_relief_small": 6}  # measured with this index; sharing it with another case's seed is harmless
 #: Hidden in-mesh differences that an in-model candidate represents: case -> (description, the effect to name).
 IN_MODEL_CASES = {
     "tip_relief": ("the simulator's linear tip relief, 10 um over 3 mm, on both gears (far above the static "
-                   "mesh deflection: the amount is not identifiable, the length out of load is)", "MeshTipRelief"),
+                   "mesh deflection)", "MeshTipRelief"),
     "model_6dof": ("the 6-DOF model (bearing sensor) against a 1-DOF simulation", "DynamicModel"),
     "tooth_errors": ("per-tooth pitch errors of 5 um RMS on both wheels (the candidate's pattern, seed 0)",
                      "MeshToothErrors"),
@@ -384,7 +385,7 @@ def _control_recording(case, real_base, cfg, seed):
     if case == "tooth_errors":
         return generate_batch(dict(cfg, seed=seed + 1, tooth_errors={"pitch_rms_um": 5.0, "seed": 0}), progress=False)
     x = np.asarray(real_base.signals, dtype=float)
-    rng = np.random.default_rng([seed, _CASE_SEED_ORDER.index(case)])  # the random draws of this case and seed
+    rng = np.random.default_rng([seed, _CASE_SEED_ORDER[case]])  # the random draws of this case and seed
     if case == "square_law":
         rms = np.sqrt(np.mean(x**2, axis=-1, keepdims=True))
         y = x + 0.3 * x**2 / rms
@@ -604,7 +605,7 @@ def _refusal(ranking, min_shrinkage):
 
 def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None):
     t0 = time.perf_counter()
-    case_seed = 7919 * seed + 31 * n + _CASE_SEED_ORDER.index(case)
+    case_seed = 7919 * seed + 31 * n + _CASE_SEED_ORDER[case]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         d = diagnose_gap(sim, real, effects=effects, measure=measure, budget=budget, n_boot=n_boot,

@@ -51,10 +51,14 @@ def test_two_seeds_give_two_rows_per_case_with_independent_recordings(kept):
     assert not set(null["sim"]) & set(null["real"])  # no seed's simulation is another seed's 'recording'
 
 
-def test_the_case_seeds_differ_and_the_old_cases_keep_theirs():
+def test_every_case_has_a_seed_index_and_the_old_cases_keep_theirs():
     order = _benchmark._CASE_SEED_ORDER
     assert set(order) == set(CONTROL_CASES) | set(IN_MODEL_CASES)
-    assert order[:6] == ("null", "square_law", "notch", "tip_relief", "model_6dof", "tooth_errors")
+    old = ("null", "square_law", "notch", "tip_relief", "model_6dof", "tooth_errors")
+    assert [order[c] for c in old] == list(range(6))
+    # the control kinds, which are counted together, never share one
+    controls = [order[c] for c in CONTROL_CASES]
+    assert len(set(controls)) == len(controls)
 
 
 def test_foreign_lines_at_a_non_integer_order(kept):
