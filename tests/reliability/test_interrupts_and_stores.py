@@ -16,16 +16,21 @@ from .corpus import make_table
 def test_ctrl_c_prints_one_line_and_exits_130(monkeypatch, capsys, tmp_path):
     """A real SIGINT while a command works: one line on stderr, exit 130, nothing left at --out."""
     timers = []
+    main_thread = threading.main_thread().ident
 
     def slow_generate(config, progress=True, **kwargs):  # the signal comes while the command works
-        timers.append(threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)))
+        # to the main thread: os.kill may hand a process signal to any thread, and then the sleep goes on
+        timers.append(threading.Timer(0.2, signal.pthread_kill, (main_thread, signal.SIGINT)))
         timers[0].start()
         time.sleep(30)
 
     monkeypatch.setattr("gearpipe.simulate.generate_batch", slow_generate)
+    # the interpreter's own Ctrl-C handler, whatever a library loaded by another test left installed
+    old_handler = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         code = _main.main(["simulate", "--out", str(tmp_path / "sim"), "--no-progress"])
     finally:
+        signal.signal(signal.SIGINT, old_handler)
         for t in timers:
             t.cancel()
     err = capsys.readouterr().err.strip()
