@@ -146,8 +146,8 @@ def score_task(table: pd.DataFrame, train_rows: ArrayLike, test_rows: ArrayLike,
     # one verdict per recording, as predict gives it (a recording's windows share its class)
     ids = table.loc[scored, "recording_id"].to_numpy()
     verdicts = recording_verdicts(pred[keep], ids)
-    truth_of = pd.Series(truth, index=ids).groupby(level=0).first()
-    by_recording = float(np.mean(verdicts["verdict"].to_numpy() == truth_of.loc[verdicts.index].to_numpy()))
+    truth_of = recording_verdicts(truth, ids)["verdict"]  # the same recordings, in the same order
+    by_recording = float(np.mean(verdicts["verdict"].to_numpy() == truth_of.to_numpy()))
     return {"accuracy": res["accuracy"], "macro_f1": res["macro_f1"], "recording_accuracy": by_recording,
             "n_train": int(train_rows.sum()), "n_test": int(scored.sum()), "n_test_recordings": len(verdicts)}
 

@@ -89,7 +89,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from scipy.spatial.distance import cdist, pdist
-from scipy.optimize import minimize_scalar
+from scipy.optimize import minimize, minimize_scalar
 from scipy.stats import qmc
 from sklearn.base import clone
 from numpy.typing import ArrayLike
@@ -637,8 +637,6 @@ def _local_search(evaluate, cache):
     of the best ``d + 1`` evaluations in every coordinate (between 0.002 and
     0.05 of the box); points are clipped to the box.
     """
-    from scipy.optimize import minimize
-
     done = sorted((v for v in cache.values() if v[2] is not None), key=lambda t: t[0])
     if not done:
         return
