@@ -90,7 +90,7 @@ from sklearn.base import BaseEstimator
 
 from .._docs import make_fill_doc
 from .._validation import ParameterError, validate_type
-from ._guesses import _envelope_line, _excess_frequency, _impact_band, _roll_off, _speed_ripple
+from ._guesses import _clipped_and_quantised, _envelope_line, _excess_frequency, _impact_band, _roll_off, _speed_ripple
 from ..io._dataset import SignalBatch
 
 __all__ = [
@@ -1018,6 +1018,7 @@ class SensorBandLimit(Effect):
     # that), and no vibration acquisition chain has fewer effective bits
     bounds = {"cutoff": (0.01, 1.0), "clip_level": (0.01, 1.0), "bits": (6, 24), "filter_order": (1, 16)}
     integer_params = ("bits", "filter_order")
+    measured_params = ("bits",)  # read off the grid of the recorded samples exactly (see guess)
     benchmark_ranges = {
         "cutoff": ((0.5, 0.6), (0.3, 0.4), (0.15, 0.25)),
         "clip_level": ((0.8, 0.95), (0.5, 0.7), (0.3, 0.45)),
@@ -1032,13 +1033,18 @@ class SensorBandLimit(Effect):
 
     @_fill_doc
     def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
-        """The anti-alias cutoff, where the recording's spectrum rolls off against the simulation's.
+        """The anti-alias cutoff, clip level and ADC bits, as the recording shows them.
 
-        See :func:`_roll_off`; ``{}`` when the recording does not roll off or
-        the sampling rates are unknown or differ.  The search of the box alone
-        ended 0.32 of the gap short on the benchmark's medium case (cutoff
-        0.39 of Nyquist); started at the roll-off it recovered cutoff, clip
-        level and bits.
+        The cutoff where the recording's spectrum rolls off against the
+        simulation's (:func:`_roll_off`; not where the rates are unknown or
+        differ); the clip level where the recording's signals sit at their
+        range on both sides, and the bits where their samples lie on the
+        quantiser's grid (:func:`_clipped_and_quantised`; the bits are then
+        measured, not fitted).  The search of the box alone ended 0.32 of the
+        gap short on the benchmark's medium case (cutoff 0.39 of Nyquist);
+        started at the roll-off it recovered cutoff, clip level and bits, but
+        not at strength 3 (7 bits, clipped at 0.45), where quantisation noise
+        fills the stop band.
 
         Parameters
         ----------
@@ -1047,10 +1053,18 @@ class SensorBandLimit(Effect):
         Returns
         -------
         dict
-            ``{'cutoff': ...}``, or ``{}``.
+            Any of ``'cutoff'``, ``'clip_level'`` and ``'bits'``; ``{}`` when none is read.
         """
+        out = {}
         cutoff = _roll_off(sim_batch, real_batch)
-        return {} if cutoff is None else {"cutoff": float(max(cutoff, self.bounds["cutoff"][0]))}
+        if cutoff is not None:
+            out["cutoff"] = float(max(cutoff, self.bounds["cutoff"][0]))
+        clip_level, bits = _clipped_and_quantised(sim_batch, real_batch)
+        if clip_level is not None:
+            out["clip_level"] = float(np.clip(clip_level, *self.bounds["clip_level"]))
+        if bits is not None and self.bounds["bits"][0] <= bits <= self.bounds["bits"][1]:
+            out["bits"] = int(bits)
+        return out
 
     def _apply(self, x, batch, rng):
         peak = np.max(np.abs(x), axis=-1, keepdims=True)

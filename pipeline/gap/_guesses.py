@@ -277,3 +277,62 @@ def _roll_off(sim_batch, real_batch, drop_db=3.0):
         return None
     except (TypeError, ValueError, AttributeError, IndexError):
         return None
+
+
+def _clipped_and_quantised(sim_batch, real_batch, min_share=0.8):
+    """``(clip_level, bits)`` read off the recording's samples, or ``(None, None)``.
+
+    A quantised signal's values lie on a grid of step ``q = 2 L / (2**bits - 1)``
+    around 0, ``L`` the ADC range; ``L = clip_level * peak`` of the signal
+    before the chain, here the median peak of the simulation (channel 0;
+    another seed of the same design).  Read where most recorded signals lie
+    on one grid (float samples do not).  A clipped signal sits at ``±L`` in
+    several samples on both sides: where most do, ``L`` is their peak and
+    ``bits`` follows.  Where they do not (an anti-alias filter may leave the
+    signal far inside the range), only ``q / peak`` is known and every pair
+    with that step gives the same samples: the largest ``bits`` with a clip
+    level up to 1 is returned (the least clipping).
+    """
+    x_real = np.asarray(real_batch.signals, dtype=float)
+    x_sim = np.asarray(sim_batch.signals, dtype=float)
+    x_real, x_sim = (x[:, 0] if x.ndim == 3 else x for x in (x_real, x_sim))
+    sim_peak = float(np.median(np.max(np.abs(x_sim), axis=-1)))
+    peak = np.max(np.abs(x_real), axis=-1)
+    steps = []
+    for row, top in zip(x_real, peak):
+        q = _grid_step(row, top)
+        if q is not None:
+            steps.append(q)
+    if sim_peak <= 0 or len(steps) < min_share * len(x_real):
+        return None, None
+    ratio = float(np.median(steps)) / sim_peak
+    tol = 1e-9 * np.maximum(peak, 1e-300)
+    clipped = (np.sum(x_real >= (peak - tol)[:, None], axis=-1) >= 3) & (np.sum(x_real <= -(peak - tol)[:, None],
+                                                                               axis=-1) >= 3)
+    if clipped.mean() >= min_share:
+        clip_level = float(np.median(peak[clipped])) / sim_peak
+        bits = int(round(np.log2(2 * clip_level / ratio + 1)))
+        return clip_level, bits
+    bits = int(np.floor(np.log2(2 / ratio + 1)))
+    return ratio * (2**bits - 1) / 2, bits
+
+
+def _grid_step(row, top):
+    """Step ``q`` of the grid ``(k + 1/2) q`` of a quantiser symmetric about 0 that holds every sample, or None.
+
+    The smallest difference of two values starts it; refined by least squares
+    on the samples near 0 and then on all (samples stored in float32 are off
+    the grid by their rounding, which the smallest difference alone would
+    multiply by ``k``).
+    """
+    d = np.diff(np.unique(row))
+    if not d.size or d.min() <= 1e-7 * top:
+        return None
+    q = float(d.min())
+    for limit in (20.0, np.inf):
+        near = np.abs(row) < limit * q
+        if near.any():  # k + 1/2 is never 0
+            k = np.rint(row[near] / q - 0.5) + 0.5
+            q = float(np.dot(k, row[near]) / np.dot(k, k))
+    k = np.rint(row / q - 0.5) + 0.5
+    return q if np.abs(row - k * q).max() < 0.02 * q else None

@@ -264,3 +264,22 @@ def test_band_limit_guess_finds_the_roll_off(batches):
     real = SensorBandLimit(cutoff=0.4, clip_level=1.0, bits=16).apply(real_base)
     assert SensorBandLimit().guess(sim, real)["cutoff"] == pytest.approx(0.4, rel=0.08)
     assert SensorBandLimit().guess(sim, real_base) == {}  # another seed of the same design: no roll-off
+
+
+def test_band_limit_guess_reads_clip_level_and_bits_off_the_samples(batches):
+    """Clipped: the range and the grid give clip level and bits.  Far inside the range (a low cutoff): only the
+    step is known, and the guessed pair puts the samples on the recording's grid exactly."""
+    from gearpipe.gap import SensorBandLimit
+
+    sim, real_base = batches
+    clipped = SensorBandLimit(cutoff=1.0, clip_level=0.6, bits=11).apply(real_base)
+    g = SensorBandLimit().guess(sim, clipped)
+    assert g["bits"] == 11 and g["clip_level"] == pytest.approx(0.6, rel=0.1)
+    truth = SensorBandLimit(cutoff=0.18, clip_level=0.45, bits=7)
+    inside = truth.apply(real_base)
+    assert np.max(np.abs(inside.signals)) < 0.2 * np.max(np.abs(real_base.signals))  # never clipped
+    g = SensorBandLimit().guess(sim, inside)
+    assert 6 <= g["bits"] and g["clip_level"] <= 1.0
+    step = 2 * g["clip_level"] / (2 ** g["bits"] - 1)
+    assert step == pytest.approx(2 * 0.45 / (2**7 - 1), rel=0.1)  # the grid's step relative to the peak
+    assert "bits" not in SensorBandLimit().guess(sim, real_base)  # float samples lie on no grid
