@@ -780,7 +780,9 @@ def auc_agrees(Xs0: np.ndarray, Xs1: np.ndarray, Xr: np.ndarray, shrinkage_auc: 
     does not agree; a right effect whose share falls short only by the
     sampling noise of a cross-validated AUC on a few dozen rows (a saturated
     AUC of 1.0 before; 1.0 -> 0.77 is 0.46 of the excess, with a standard
-    deviation of about 0.1 in the AUC) does.
+    deviation of about 0.1 in the AUC) does.  Where the classifier saw no gap
+    before (AUC at most 0.5, the share undefined), it agrees while the lower
+    end of the interval of its AUC with the effect reaches 0.5.
 
     Parameters
     ----------
@@ -809,8 +811,13 @@ def auc_agrees(Xs0: np.ndarray, Xs1: np.ndarray, Xr: np.ndarray, shrinkage_auc: 
     if np.isfinite(shrinkage_auc) and shrinkage_auc >= min_auc_shrinkage:
         return True
     seed = int(rng.integers(2**31 - 1))
-    _, high = shrinkage_interval(Xs0, Xs1, Xr, "auc", seed, n_boot, alpha, rng)
-    return bool(np.isfinite(high) and high >= min_auc_shrinkage)
+    if np.isfinite(shrinkage_auc):
+        _, high = shrinkage_interval(Xs0, Xs1, Xr, "auc", seed, n_boot, alpha, rng)
+        return bool(np.isfinite(high) and high >= min_auc_shrinkage)
+    # the classifier saw no gap before the effect (AUC <= 0.5): it agrees while it cannot tell the two apart after
+    low, _ = bootstrap_rows(lambda i, j: _score(Xs1[i], Xr[j], "auc", seed, (i, j)), len(Xs1), len(Xr), n_boot,
+                            alpha, rng)
+    return bool(np.isfinite(low) and low <= 0.0)
 
 
 def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: SignalBatch, real_features: ArrayLike, *,

@@ -194,6 +194,9 @@ def test_auc_agreement_takes_the_sampling_noise_of_a_saturated_auc_into_account(
     off[:, 0] += 6.0
     assert not auc_agrees(before, off, Xr, 1.0 - _score(off, Xr, "auc", 0) / _score(before, Xr, "auc", 0), 30,
                           0.05, np.random.default_rng(0))
+    # no gap the classifier saw before (share undefined): it agrees unless it now tells the two apart
+    assert auc_agrees(Xr[::-1], gen.normal(size=(24, 6)), Xr, np.nan, 30, 0.05, np.random.default_rng(0))
+    assert not auc_agrees(Xr[::-1], off, Xr, np.nan, 30, 0.05, np.random.default_rng(0))
 
 
 def test_local_search_ends_in_a_basin_narrower_than_the_emulator_resolves():
