@@ -766,42 +766,34 @@ def _both_measures(Xs0, Xs1, Xr, seed):
     return out
 
 
-def auc_agrees(Xs0: np.ndarray, Xs1: np.ndarray, Xr: np.ndarray, shrinkage_auc: float, n_boot: int, alpha: float,
+def auc_agrees(Xs1: np.ndarray, Xr: np.ndarray, shrinkage_auc: float, n_boot: int, alpha: float,
                rng: np.random.Generator, min_auc_shrinkage: float = 0.5) -> bool:
     """Whether the domain classifier agrees that an effect removes the gap.
 
-    It agrees unless it contradicts: when the effect removes at least
-    ``min_auc_shrinkage`` of the domain AUC's excess over 0.5, or when the
-    upper end of the bootstrap interval of that share (rows of the recording
-    and, paired, of the two simulated tables resampled; copies of a row kept
-    in one fold) reaches ``min_auc_shrinkage``.  An effect that moves the MMD
-    while a classifier still separates the two about as well as before (a
-    partial mimic: the issue's tip relief named TransmissionPath at AUC 0.997)
-    does not agree; a right effect whose share falls short only by the
-    sampling noise of a cross-validated AUC on a few dozen rows (a saturated
-    AUC of 1.0 before; 1.0 -> 0.77 is 0.46 of the excess, with a standard
-    deviation of about 0.1 in the AUC) does.  Where the classifier saw no gap
-    before (AUC at most 0.5, the share undefined), it agrees while the lower
-    end of the interval of its AUC with the effect reaches 0.5.
+    It agrees when the effect removes at least ``min_auc_shrinkage`` of the
+    domain AUC's excess over 0.5, or when the classifier can no longer tell
+    the simulation with the effect from the recording (the lower end of the
+    bootstrap interval of its AUC, copies of a resampled row kept in one
+    fold, reaches 0.5).  An effect that moves the MMD while a classifier
+    still separates the two as well as before (a partial mimic: the issue's
+    tip relief named TransmissionPath at AUC 0.997) does not agree.
 
     Parameters
     ----------
-    Xs0 : ndarray of shape (n_sim, n_features)
-        Features of the simulation before the effect.
     Xs1 : ndarray of shape (n_sim, n_features)
-        Features of the same simulation with the calibrated effect (rows paired with ``Xs0``).
+        Features of the simulation with the calibrated effect.
     Xr : ndarray of shape (n_real, n_features)
         Features of the recording.
     shrinkage_auc : float
         Share of the domain AUC's excess over 0.5 that the effect removed (NaN if unknown).
     n_boot : int
-        Bootstrap replicates of the share's interval.
+        Bootstrap replicates of the AUC's interval.
     alpha : float
         The interval is the central 1 - alpha of the replicates.
     rng : numpy.random.Generator
         Random numbers of the bootstrap.
     min_auc_shrinkage : float, default=0.5
-        Share the interval must reach.
+        Shrinkage that suffices on its own.
 
     Returns
     -------
@@ -811,10 +803,6 @@ def auc_agrees(Xs0: np.ndarray, Xs1: np.ndarray, Xr: np.ndarray, shrinkage_auc: 
     if np.isfinite(shrinkage_auc) and shrinkage_auc >= min_auc_shrinkage:
         return True
     seed = int(rng.integers(2**31 - 1))
-    if np.isfinite(shrinkage_auc):
-        _, high = shrinkage_interval(Xs0, Xs1, Xr, "auc", seed, n_boot, alpha, rng)
-        return bool(np.isfinite(high) and high >= min_auc_shrinkage)
-    # the classifier saw no gap before the effect (AUC <= 0.5): it agrees while it cannot tell the two apart after
     low, _ = bootstrap_rows(lambda i, j: _score(Xs1[i], Xr[j], "auc", seed, (i, j)), len(Xs1), len(Xr), n_boot,
                             alpha, rng)
     return bool(np.isfinite(low) and low <= 0.0)
@@ -863,8 +851,8 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         by demodulation: a random gear is another gear than the recording's).
     min_auc_shrinkage : float, default=0.5
         The domain AUC must agree (:func:`auc_agrees`): the effect removes at
-        least this share of the AUC's excess over 0.5, or the upper end of
-        that share's bootstrap interval reaches it.
+        least this share of the AUC's excess over 0.5, or leaves a simulation
+        the classifier cannot tell from the recording.
     progress : callable, optional
         Called with a line of text after every calibrated candidate.
     random_state : None, int or numpy.random.Generator, default=0
@@ -968,7 +956,7 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         both = _both_measures(Xs0, Xs1, Xr, score_seed)
         mmd_ok = bool(np.isfinite(low) and low > min_shrinkage and not opened)
         # the classifier's interval is bootstrapped only for the effects the MMD would name
-        agrees = (auc_agrees(Xs0, Xs1, Xr, both["shrinkage_auc"], n_boot, alpha, rng, min_auc_shrinkage) if mmd_ok
+        agrees = (auc_agrees(Xs1, Xr, both["shrinkage_auc"], n_boot, alpha, rng, min_auc_shrinkage) if mmd_ok
                   else bool(both["shrinkage_auc"] >= min_auc_shrinkage))
         rows.append({
             "effect": cal.effect_name,

@@ -354,7 +354,7 @@ def _combine(ranking, by_name, sim_batch, Xs0, Xr, names, feature_fn, measure, b
         opened = list(row["new_gaps"]) if not chosen else new_gaps(X_cur, X_new, Xr, names)
         accepted = bool(np.isfinite(low) and low > threshold and not opened)
         if chosen and accepted:  # the first step's agreement is the ranking's
-            agrees = auc_agrees(X_cur, X_new, Xr, _both_measures(X_cur, X_new, Xr, 0)["shrinkage_auc"], n_boot, alpha, rng,
+            agrees = auc_agrees(X_new, Xr, _both_measures(X_cur, X_new, Xr, 0)["shrinkage_auc"], n_boot, alpha, rng,
                                 min_step_shrinkage)
         else:
             agrees = bool(row.get("auc_agrees", True)) if not chosen else accepted
@@ -505,8 +505,8 @@ def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
     min_auc_shrinkage : float, default=0.5
         The domain classifier must agree with the MMD before an effect is
         named: the effect removes at least this share of the AUC's excess over
-        0.5, or the upper end of that share's bootstrap interval reaches it
-        (:func:`~gearpipe.gap.auc_agrees`).
+        0.5, or the classifier can no longer tell the simulation with it from
+        the recording (:func:`~gearpipe.gap.auc_agrees`).
     max_effects : int, default=3
         Most effects combined.
     max_candidates : int, default=4

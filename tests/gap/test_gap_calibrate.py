@@ -164,39 +164,15 @@ def test_emulator_finds_the_narrow_basin_of_a_shaft_modulation(small_batches):
 
 def test_auc_agreement_rejects_a_mimic_the_classifier_still_sees():
     """The MMD may shrink while a classifier still separates the two: the domain AUC must agree."""
-    from gearpipe.gap._calibrate import _score, auc_agrees
+    from gearpipe.gap._calibrate import auc_agrees
 
     gen = np.random.default_rng(4)
     Xr = gen.normal(size=(40, 4))
-    before = gen.normal(size=(40, 4)) + 4.0  # every feature far apart: AUC 1.0
     mimic = gen.normal(size=(40, 4))
     mimic[:, 3] += 4.0  # one feature still far apart: AUC stays near 1
-    assert _score(mimic, Xr, "auc", 0) > 0.45
-    assert not auc_agrees(before, mimic, Xr, 0.05, 20, 0.05, np.random.default_rng(0))
-    assert auc_agrees(before, gen.normal(size=(40, 4)), Xr, 0.05, 20, 0.05, np.random.default_rng(0))
-    assert auc_agrees(before, mimic, Xr, 0.8, 30, 0.05, np.random.default_rng(0))  # a large AUC shrinkage agrees
-
-
-def test_auc_agreement_takes_the_sampling_noise_of_a_saturated_auc_into_account():
-    """A right effect on 24 rows a side leaves a cross-validated AUC that scatters by about 0.1 around 0.5; a
-    share of 0.4 of the excess removed (AUC 1.0 -> 0.8) is within that noise and agrees, a share of 0.04 is not."""
-    from gearpipe.gap._calibrate import _score, auc_agrees
-
-    gen = np.random.default_rng(7)
-    Xr = gen.normal(size=(24, 6))
-    before = gen.normal(size=(24, 6)) + 3.0
-    near = gen.normal(size=(24, 6))
-    near[:, 0] += 1.0  # a fit a little off in one feature
-    share = 1.0 - _score(near, Xr, "auc", 0) / _score(before, Xr, "auc", 0)
-    assert 0.1 < share < 0.5  # the point estimate alone would refuse it
-    assert auc_agrees(before, near, Xr, share, 30, 0.05, np.random.default_rng(0))
-    off = gen.normal(size=(24, 6))
-    off[:, 0] += 6.0
-    assert not auc_agrees(before, off, Xr, 1.0 - _score(off, Xr, "auc", 0) / _score(before, Xr, "auc", 0), 30,
-                          0.05, np.random.default_rng(0))
-    # no gap the classifier saw before (share undefined): it agrees unless it now tells the two apart
-    assert auc_agrees(Xr[::-1], gen.normal(size=(24, 6)), Xr, np.nan, 30, 0.05, np.random.default_rng(0))
-    assert not auc_agrees(Xr[::-1], off, Xr, np.nan, 30, 0.05, np.random.default_rng(0))
+    assert not auc_agrees(mimic, Xr, 0.05, 20, 0.05, np.random.default_rng(0))
+    assert auc_agrees(gen.normal(size=(40, 4)), Xr, 0.05, 20, 0.05, np.random.default_rng(0))
+    assert auc_agrees(mimic, Xr, 0.8, 30, 0.05, np.random.default_rng(0))  # a large AUC shrinkage agrees
 
 
 def test_local_search_ends_in_a_basin_narrower_than_the_emulator_resolves():
