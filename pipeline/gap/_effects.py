@@ -1043,8 +1043,9 @@ class SensorBandLimit(Effect):
         measured, not fitted).  The search of the box alone ended 0.32 of the
         gap short on the benchmark's medium case (cutoff 0.39 of Nyquist);
         started at the roll-off it recovered cutoff, clip level and bits, but
-        not at strength 3 (7 bits, clipped at 0.45), where quantisation noise
-        fills the stop band.
+        not at strength 3 (7 bits at a clip level of 0.45, the low-pass leaving
+        the signal far inside the range), where quantisation noise fills the
+        stop band.
 
         Parameters
         ----------
