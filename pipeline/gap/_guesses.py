@@ -14,6 +14,12 @@ from scipy import ndimage, signal
 from .._validation import ParameterError
 
 
+def _channel0(batch):
+    """The signals of the batch's first channel as float64, shape (n_signals, n_samples)."""
+    x = np.asarray(batch.signals, dtype=float)
+    return x[:, 0] if x.ndim == 3 else x
+
+
 def _welch_sides(sim_batch, real_batch, resolution_hz):
     """``(fs, freqs, [psd_sim, psd_real])``: every signal's Welch PSD (channel 0) at about ``resolution_hz``.
 
@@ -26,8 +32,7 @@ def _welch_sides(sim_batch, real_batch, resolution_hz):
         return None
     out = []
     for batch in (sim_batch, real_batch):
-        x = np.asarray(batch.signals, dtype=float)
-        x = x[:, 0] if x.ndim == 3 else x
+        x = _channel0(batch)
         f, p = signal.welch(x, fs=fs, nperseg=min(x.shape[-1], 1 << int(np.log2(fs / resolution_hz))), axis=-1)
         out.append(p)
     return fs, f, out
@@ -99,8 +104,7 @@ def _impact_band(sim_batch, real_batch, order, low, high):
             return None
         cyclic, power = [], []
         for batch in (sim_batch, real_batch):
-            x = np.asarray(batch.signals, dtype=float)
-            x = x[:, 0] if x.ndim == 3 else x
+            x = _channel0(batch)
             speed = batch.meta["speed_hz"].to_numpy(float)
             if not np.all(np.isfinite(speed) & (speed > 0)):
                 return None
@@ -221,8 +225,7 @@ def _speed_ripple(sim_batch, real_batch, low, high, pad=16):
         sos = signal.butter(4, [0.5 * fm, 1.5 * fm], btype="bandpass", fs=fs, output="sos")
         spectra = []
         for batch in (sim_batch, real_batch):
-            x = np.asarray(batch.signals, dtype=float)
-            x = x[:, 0] if x.ndim == 3 else x
+            x = _channel0(batch)
             phase = np.unwrap(np.angle(signal.hilbert(signal.sosfiltfilt(sos, x, axis=-1), axis=-1)), axis=-1)
             edge = x.shape[-1] // 16
             phase = phase[:, edge:x.shape[-1] - edge]
@@ -293,16 +296,10 @@ def _clipped_and_quantised(sim_batch, real_batch, min_share=0.8):
     with that step gives the same samples: the largest ``bits`` with a clip
     level up to 1 is returned (the least clipping).
     """
-    x_real = np.asarray(real_batch.signals, dtype=float)
-    x_sim = np.asarray(sim_batch.signals, dtype=float)
-    x_real, x_sim = (x[:, 0] if x.ndim == 3 else x for x in (x_real, x_sim))
+    x_real, x_sim = _channel0(real_batch), _channel0(sim_batch)
     sim_peak = float(np.median(np.max(np.abs(x_sim), axis=-1)))
     peak = np.max(np.abs(x_real), axis=-1)
-    steps = []
-    for row, top in zip(x_real, peak):
-        q = _grid_step(row, top)
-        if q is not None:
-            steps.append(q)
+    steps = [q for q in map(_grid_step, x_real, peak) if q is not None]
     if sim_peak <= 0 or len(steps) < min_share * len(x_real):
         return None, None
     ratio = float(np.median(steps)) / sim_peak
