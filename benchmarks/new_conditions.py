@@ -58,8 +58,8 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 # ------------------------------------------------------------------ data
-def _simulated(name, quick, progress, cache):
-    """The simulated set, cached as a dataset keyed by its configuration."""
+def _simulated(name, quick, progress, cache, n_samples=None):
+    """The simulated set, cached as a dataset keyed by its configuration (``n_samples``: another record length)."""
     from gearpipe.gap import AdditiveNoise, TransmissionPath
     from gearpipe.io import load_dataset, write_dataset
     from gearpipe.simulate import generate_batch, load_config
@@ -71,6 +71,8 @@ def _simulated(name, quick, progress, cache):
             config.update(fault_types=["crack"], severities=[0.0, 0.45, 0.9])
         if name == "correction":
             config["corrections"] = {**config["corrections"], "amounts_um": [0.0, 5.0, 10.0], "lengths_um": [2500.0]}
+    if n_samples:
+        config["n_samples"] = int(n_samples)
     key = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
     path = cache / f"{name}-sim-{key}"
     if path.is_dir():
@@ -101,8 +103,8 @@ def _gfd_batches(root, channels):
         yield ch, batch
 
 
-#: Bumped when feature_table(features='all') gains columns (2: the mesh-harmonic levels).
-_TABLE_VERSION = 2
+#: Bumped when feature_table(features='all') gains columns (2: the mesh-harmonic levels; 3: the sideband pattern).
+_TABLE_VERSION = 3
 
 
 def _table(name, batch, settings, cache, jobs, progress):
@@ -145,12 +147,19 @@ def configurations(table, default):
     # the mesh-harmonic levels carry the transmission path, so they are compared through a healthy reference
     configs["features harmonics, projection reference"] = make(family="harmonics", projection="reference")
     # the default of the last version: 'scale_free' before it held the mesh-harmonic levels
-    without = [c for c in families["scale_free"] if c not in families["harmonics"]]
     kw = {k: v for k, v in default.items() if k != "family"}
+    without = [c for c in families["scale_free"] if c not in families["harmonics"]]
     configs["features scale_free without harmonics"] = (
         lambda: make_severity_pipeline(random_state=0, feature_columns=without, **kw))
+    # the per-harmonic sideband ratios beside the default's family, with and without the selection
+    pattern = families["scale_free"] + [c for c in families["sideband_pattern"] if c not in families["scale_free"]]
+    for sel in ("stable", "none"):
+        configs[f"features scale_free + sideband pattern, select {sel}"] = (
+            lambda sel=sel: make_severity_pipeline(random_state=0, feature_columns=pattern, **{**kw, "select": sel}))
     configs["conditions appended"] = make(conditions=True)
     configs["select none"] = make(select="none")
+    for n in (20, 30):  # the stable selection keeping more of the most stable features
+        configs[f"select stable, at least {n}"] = make(min_features=n)
     configs["baseline: logreg on 7 raw statistics"] = make_raw_baseline
     return configs
 
@@ -213,6 +222,35 @@ def summarise(df, measure="accuracy"):
     return summary
 
 
+#: Targets already met that a default must keep: (set, task kind, lowest accuracy on every task of it).
+KEPT_TARGETS = (("default", "speed out", 0.95), ("default", "load out", 0.95), ("gfd a1", "loads", 0.995))
+
+
+def rank_configurations(df):
+    """The README's rule for the default: the best mean over the sets among the configurations that keep the met targets.
+
+    A set's score is the mean over its cross-condition task kinds (the ceiling
+    left out); the GFD channels make one set, the mean of the channels. Returns
+    a frame, best first, with each set's score, the mean and whether every
+    target of :data:`KEPT_TARGETS` holds.
+    """
+    df = df.assign(kind=df["task"].str.split(":").str[0])
+    cross = df[~df["kind"].str.startswith("same condition")]
+    per_set = cross.groupby(["set", "kind", "config"])["accuracy"].mean().groupby(["set", "config"]).mean().unstack(0)
+    gfd = [c for c in per_set.columns if c.startswith("gfd")]
+    if gfd:
+        per_set["gfd"] = per_set[gfd].mean(axis=1)
+        per_set = per_set.drop(columns=gfd)
+    per_set["mean"] = per_set.mean(axis=1)
+    keeps = pd.Series(True, index=per_set.index)
+    for name, kind, low in KEPT_TARGETS:
+        part = df[(df["set"] == name) & df["kind"].str.startswith(kind)]
+        if len(part):
+            keeps &= part.groupby("config")["accuracy"].min().reindex(per_set.index) >= low
+    per_set["keeps targets"] = keeps
+    return per_set.sort_values(["keeps targets", "mean"], ascending=False)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sets", default="default,hard,correction,gfd")
@@ -220,6 +258,8 @@ def main(argv=None):
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--data", help="folder holding gfd/ (default: $GEARPIPE_DATA or ../shared/data)")
     parser.add_argument("--channels", default="a1,a2,a3,a4")
+    parser.add_argument("--n-samples", type=int, help="record length of the simulated sets, in samples "
+                        "(default: each set's own; a longer record averages more revolutions)")
     parser.add_argument("--out", default=str(ROOT / "runs" / "new_conditions.csv"))
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
@@ -244,7 +284,7 @@ def main(argv=None):
                 table = _table(f"gfd-{ch}", batch, settings, cache, args.jobs, progress)
                 frames.append(run_set(f"gfd {ch}", table, default))
         else:
-            batch = _simulated(name, args.quick, progress, cache)
+            batch = _simulated(name, args.quick, progress, cache, args.n_samples)
             table = _table(f"{name}{'-quick' if args.quick else ''}", batch, settings,
                            cache, args.jobs, progress)
             frames.append(run_set(name, table, default))
@@ -270,6 +310,9 @@ def main(argv=None):
     beat = (per_task["default"] > per_task["baseline: logreg on 7 raw statistics"])
     print(f"\nthe default beats the baseline on {int(beat.sum())} of {len(beat)} tasks"
           + ("" if beat.all() else f"; not on: {list(per_task.index[~beat])}"))
+    print("\nThe rule for the default: the best mean over the sets among the configurations that keep "
+          f"the met targets {KEPT_TARGETS}\n")
+    print(rank_configurations(df).round(3).to_string())
     loss = (per_task["projection none"] - per_task["default"]).max()
     print(f"largest loss of the default against no projection on any task: {100 * loss:.1f} points")
     print(f"\nper-task results: {out}")

@@ -27,10 +27,11 @@ output: one row per window; the raw (unscaled) feature columns of the chosen
   'indicators', ind_fm0 ... ind_si (FM0, FM4, M6A, M8A, NA4, NB4, energy ratio,
   sideband level factor, sideband index of the time-synchronous average) and
   ind_log_sbr_mean_s1..3, ind_log_sbr_mean (log sideband-to-mesh ratios,
-  averaged over the mesh harmonics); 'harmonics', ind_mesh_level_h1.. (each
-  mesh harmonic's level relative to the RMS of the time-synchronous average);
-  'all', all three; 'scale_free', the paper's and the indicators without the
-  columns that grow with the signal's level. Then speed_hz, load and the
+  averaged over the mesh harmonics); 'sideband_pattern', ind_log_sbr_h1_s1..
+  (the same ratios at each mesh harmonic apart); 'harmonics',
+  ind_mesh_level_h1.. (each mesh harmonic's level relative to the RMS of the
+  time-synchronous average); 'all', all of them; 'scale_free', all but the
+  sideband pattern, without the columns that grow with the signal's level. Then speed_hz, load and the
   other metadata columns.
   The format follows the extension of --out: .parquet / .pq or .csv. A Parquet
   file also stores the configuration (method, components, seed) in its

@@ -6,7 +6,9 @@ families are computed: the method paper's 20 decomposition features
 (``'paper'``), and gear condition indicators on the time-synchronous average
 of the window (``'indicators'``: FM0, FM4, M6A, M8A, NA4, NB4, ER, SLF, SI
 and log sideband-to-mesh ratios averaged over the mesh harmonics;
-``'sidebands'``: those ratios alone). The table's ``attrs['features']`` holds
+``'sidebands'``: those ratios alone; ``'sideband_pattern'``: the same ratios at
+each mesh harmonic apart, whose spread over the harmonics follows the shape of
+the fault's once-per-revolution event). The table's ``attrs['features']`` holds
 every setting, so a fitted model can extract the same features again from
 raw signals (:func:`features_from_settings`).
 """
@@ -29,6 +31,8 @@ from ._indicators import (
     mean_sideband_ratios,
     mesh_harmonic_levels,
     mesh_level_names,
+    sideband_ratio_names,
+    sideband_ratios,
     tsa_components,
 )
 from ._vector import CONDITION_COLUMNS, FEATURE_NAMES
@@ -37,7 +41,7 @@ from ..io._dataset import SignalBatch
 __all__ = ["DEFAULT_FEATURES", "FEATURE_FAMILIES", "DECOMPOSE_INPUTS", "INDICATOR_PREFIX", "feature_table", "feature_columns",
            "features_from_settings", "usable_harmonics", "family_columns"]
 
-FEATURE_FAMILIES = ("paper", "indicators", "sidebands", "harmonics", "all", "scale_free")
+FEATURE_FAMILIES = ("paper", "indicators", "sidebands", "sideband_pattern", "harmonics", "all", "scale_free")
 #: Features that grow with the signal's level (sensor gain, transmission path, load): the
 #: 'scale_free' family is 'all' without them.
 LEVEL_FEATURES = ("c1_mean", "c1_std", "c1_rms", "c1_sqrt_amplitude", "c1_mean_abs", "c1_peak",
@@ -51,6 +55,8 @@ DECOMPOSE_INPUTS = ("signal", "residual", "difference")
 INDICATOR_PREFIX = "ind_"
 #: Prefix of the mesh-harmonic levels (the 'harmonics' family) among the indicator columns.
 _HARMONIC_PREFIX = INDICATOR_PREFIX + "mesh_level_h"
+#: Prefix of the per-harmonic sideband ratios (the 'sideband_pattern' family) among the indicator columns.
+_PATTERN_PREFIX = INDICATOR_PREFIX + "log_sbr_h"
 _SIDEBANDS = (1, 2, 3)
 #: Orders up to this share of samples_per_rev pass the order tracking's anti-alias filter.
 _USABLE = 0.4
@@ -91,12 +97,14 @@ def family_columns(table: pd.DataFrame, family: str) -> list[str]:
     ----------
     table : DataFrame
         A feature table.
-    family : {'paper', 'indicators', 'sidebands', 'harmonics', 'all', 'scale_free'}
+    family : {'paper', 'indicators', 'sidebands', 'sideband_pattern', 'harmonics', 'all', 'scale_free'}
         The paper's 20 features, the gear condition indicators (with the
-        mean sideband ratios), only the mean sideband ratios, only the
+        mean sideband ratios), only the mean sideband ratios, the sideband
+        ratios of each mesh harmonic (:func:`sideband_ratios`), only the
         mesh-harmonic levels (:func:`mesh_harmonic_levels`), all of them, or
-        all without the features that scale with the signal's level
-        (:data:`LEVEL_FEATURES`).
+        all but the sideband pattern without the features that scale with the
+        signal's level (:data:`LEVEL_FEATURES`; the pattern left out because
+        the cross-condition suite chose so, see the README).
 
     Returns
     -------
@@ -112,8 +120,10 @@ def family_columns(table: pd.DataFrame, family: str) -> list[str]:
     cols = feature_columns(table)
     paper = [c for c in cols if c in FEATURE_NAMES]
     harm = [c for c in cols if str(c).startswith(_HARMONIC_PREFIX)]
-    ind = [c for c in cols if str(c).startswith(INDICATOR_PREFIX) and c not in harm]
-    chosen = {"paper": paper, "indicators": ind, "harmonics": harm, "all": paper + ind + harm,
+    pattern = [c for c in cols if str(c).startswith(_PATTERN_PREFIX)]
+    ind = [c for c in cols if str(c).startswith(INDICATOR_PREFIX) and c not in harm and c not in pattern]
+    chosen = {"paper": paper, "indicators": ind, "harmonics": harm, "sideband_pattern": pattern,
+              "all": paper + ind + pattern + harm,
               "scale_free": [c for c in paper + ind + harm if c not in LEVEL_FEATURES],
               "sidebands": [c for c in ind if c.startswith(INDICATOR_PREFIX + "log_sbr_mean")]}[family]
     if not chosen:
@@ -174,18 +184,22 @@ def _tsa(signals, revs, spr):
 
 
 def _indicator_frame(signals, revs, spr, z, harmonics, family):
-    """The TSA columns of a family: the nine classic indicators, the mean sideband ratios, the mesh-harmonic levels."""
+    """The TSA columns of a family: the nine classic indicators, the mean and per-harmonic sideband ratios,
+    the mesh-harmonic levels."""
     tsa = _tsa(np.asarray(signals, dtype=np.float64), revs, spr)
     parts, names = [], []
     with warnings.catch_warnings():
         # a healthy simulated gear has no sidebands at all: the floor is the documented answer
         warnings.simplefilter("ignore", FlooredAmplitudeWarning)
-        if family not in ("sidebands", "harmonics"):
+        if family not in ("sidebands", "sideband_pattern", "harmonics"):
             parts.append(gear_indicators(tsa, z))
             names += [n.lower() for n in INDICATOR_NAMES]
-        if family != "harmonics":
+        if family not in ("sideband_pattern", "harmonics"):
             parts.append(mean_sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS))
             names += list(mean_sideband_ratio_names(_SIDEBANDS))
+        if family in ("sideband_pattern", "all"):
+            parts.append(sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS))
+            names += list(sideband_ratio_names(harmonics, _SIDEBANDS))
         if family in ("harmonics", "all", "scale_free"):
             parts.append(mesh_harmonic_levels(tsa, z, harmonics=harmonics))
             names += list(mesh_level_names(harmonics))

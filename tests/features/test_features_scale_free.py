@@ -25,7 +25,9 @@ def test_level_features_are_those_a_gain_changes(tables):
     change = (loud[cols] - quiet[cols]).abs().max() / quiet[cols].abs().max()
     assert sorted(change.index[change > 1e-4]) == sorted(LEVEL_FEATURES)
     assert change[list(LEVEL_FEATURES)].min() > 0.5
-    assert set(family_columns(quiet, "scale_free")) == set(cols) - set(LEVEL_FEATURES)
+    # 'scale_free' is 'all' without the level features and without the sideband pattern (the suite's choice)
+    pattern = set(family_columns(quiet, "sideband_pattern"))
+    assert set(family_columns(quiet, "scale_free")) == set(cols) - set(LEVEL_FEATURES) - pattern
     assert set(family_columns(quiet, "harmonics")) <= set(family_columns(quiet, "scale_free"))
 
 

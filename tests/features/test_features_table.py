@@ -67,3 +67,26 @@ def test_raw_statistics_of_the_same_windows(batch):
     np.testing.assert_allclose(table[list(RAW_STAT_COLUMNS)].to_numpy(),
                                raw_window_statistics(np.asarray(windows.signals, dtype=np.float64)))
     assert not set(RAW_STAT_COLUMNS) & set(feature_columns(table))  # not features of the pipeline
+
+
+def test_the_sideband_pattern_family_is_the_sideband_ratios_of_each_mesh_harmonic(batch):
+    from gearpipe.features import family_columns, sideband_ratios
+    from gearpipe.order import angle_windows
+
+    table = feature_table(batch, features="sideband_pattern", window_revs=2, samples_per_rev=256, progress=False)
+    h = table.attrs["features"]["harmonics"]
+    cols = [f"{INDICATOR_PREFIX}log_sbr_h{k}_s{s}" for k in h for s in (1, 2, 3)]
+    assert feature_columns(table) == cols == family_columns(table, "sideband_pattern")
+    w = angle_windows(batch, 2, samples_per_rev=256)
+    tsa = np.asarray(w.signals, float).reshape(w.n_signals, 2, 256).mean(axis=1)
+    np.testing.assert_allclose(table[cols].to_numpy(), sideband_ratios(tsa, 20, harmonics=h), rtol=1e-5, atol=1e-6)
+    # the crack's once-per-revolution modulation raises the first sidebands of the higher harmonics (at the
+    # first, a healthy short record's start-up leaves sidebands of its own)
+    by = table.groupby("severity")[cols[::3]].mean()
+    rise = by.loc[by.index.max()] - by.loc[by.index.min()]
+    assert (rise.iloc[1:] > 0.5).all() and rise.mean() > 0.5
+    full = feature_table(batch, features="all", window_revs=2, samples_per_rev=256, method="wpt", progress=False)
+    assert family_columns(full, "sideband_pattern") == cols and not set(cols) & set(family_columns(full, "indicators"))
+    assert set(cols) <= set(family_columns(full, "all")) and not set(cols) & set(family_columns(full, "scale_free"))
+    # the mean ratios (the 'sidebands' family) are the means of this pattern over the harmonics
+    np.testing.assert_allclose(full[cols[::3]].mean(axis=1), full[f"{INDICATOR_PREFIX}log_sbr_mean_s1"], atol=1e-5)
