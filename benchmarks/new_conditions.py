@@ -58,8 +58,13 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 # ------------------------------------------------------------------ data
-def _simulated(name, quick, progress, cache, n_samples=None):
-    """The simulated set, cached as a dataset keyed by its configuration (``n_samples``: another record length)."""
+#: Measurement noise of the harder set, dB SNR.
+HARD_SNR_DB = 10.0
+
+
+def _simulated(name, quick, progress, cache, n_samples=None, snr_db=HARD_SNR_DB):
+    """The simulated set, cached as a dataset keyed by its configuration (``n_samples``: another record length;
+    ``snr_db``: the harder set's measurement noise)."""
     from gearpipe.gap import AdditiveNoise, TransmissionPath
     from gearpipe.io import load_dataset, write_dataset
     from gearpipe.simulate import generate_batch, load_config
@@ -82,7 +87,7 @@ def _simulated(name, quick, progress, cache, n_samples=None):
         write_dataset(batch, path)
     if name == "hard":
         batch = TransmissionPath(frequency=3000.0, damping=0.05, gain=5.0).apply(batch, random_state=1)
-        batch = AdditiveNoise(snr_db=10.0).apply(batch, random_state=2)
+        batch = AdditiveNoise(snr_db=snr_db).apply(batch, random_state=2)
         # fault type x severity as one class code, 0 = healthy (the healthy references look for it)
         kind = batch.meta["fault_type"].astype(str) + "-" + batch.meta["severity"].astype(str)
         codes = {k: i for i, k in enumerate(sorted(set(kind) - {"healthy-0"}), start=1)} | {"healthy-0": 0}
@@ -258,6 +263,8 @@ def main(argv=None):
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--data", help="folder holding gfd/ (default: $GEARPIPE_DATA or ../shared/data)")
     parser.add_argument("--channels", default="a1,a2,a3,a4")
+    parser.add_argument("--snr-db", type=float, default=HARD_SNR_DB,
+                        help=f"measurement noise of the harder set, dB SNR (default: {HARD_SNR_DB:g})")
     parser.add_argument("--n-samples", type=int, help="record length of the simulated sets, in samples "
                         "(default: each set's own; a longer record averages more revolutions)")
     parser.add_argument("--out", default=str(ROOT / "runs" / "new_conditions.csv"))
@@ -284,8 +291,10 @@ def main(argv=None):
                 table = _table(f"gfd-{ch}", batch, settings, cache, args.jobs, progress)
                 frames.append(run_set(f"gfd {ch}", table, default))
         else:
-            batch = _simulated(name, args.quick, progress, cache, args.n_samples)
-            table = _table(f"{name}{'-quick' if args.quick else ''}", batch, settings,
+            batch = _simulated(name, args.quick, progress, cache, args.n_samples, args.snr_db)
+            # the noise is added after the cached simulation: its level names the cached table
+            noise = f"-snr{args.snr_db:g}" if name == "hard" and args.snr_db != HARD_SNR_DB else ""
+            table = _table(f"{name}{'-quick' if args.quick else ''}{noise}", batch, settings,
                            cache, args.jobs, progress)
             frames.append(run_set(name, table, default))
         print(f"{name}: {time.perf_counter() - t0:.0f} s")

@@ -41,9 +41,10 @@ def add_window_args(p):
     d = DEFAULT_FEATURES
     p.add_argument("--features", default=None, choices=FEATURE_FAMILIES,
                    help="feature family: the paper's 20 decomposition features, the gear condition indicators of "
-                   "the time-synchronous average, their mean sideband ratios alone, the mesh-harmonic levels "
-                   "alone (harmonics), all of them, or all without the features that grow with the signal's "
-                   "level (scale_free) "
+                   "the time-synchronous average, their mean sideband ratios alone, the sideband ratios of each "
+                   "mesh harmonic (sideband_pattern), the mesh-harmonic levels alone (harmonics), all of them, or "
+                   "all but the sideband pattern without the features that grow with the signal's level "
+                   "(scale_free) "
                    f"(default: {d['features']} with windows in revolutions, paper with --window)")
     p.add_argument("--window-revs", type=positive_int, metavar="R",
                    help=f"windows of R input-shaft revolutions after order tracking (default: {d['window_revs']} "

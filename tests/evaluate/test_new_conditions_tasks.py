@@ -51,3 +51,22 @@ def test_gfd_tasks_are_the_two_load_directions():
     tasks = _bench().tasks("gfd a1", table)
     assert [t[0] for t in tasks] == ["loads 0-40 -> 50-90", "loads 50-90 -> 0-40"]
     assert (tasks[0][1] == tasks[1][2]).all() and not (tasks[0][1] & tasks[0][2]).any()
+
+
+def test_the_default_rule_ranks_by_the_mean_over_sets_among_configurations_that_keep_the_met_targets():
+    rows = []
+    # 'wide' scores higher everywhere but loses the main job's 40 Hz held out; 'fair' keeps every target
+    for config, hard, speed40 in (("wide", 0.9, 0.90), ("fair", 0.5, 0.97), ("poor", 0.2, 0.99)):
+        rows += [{"set": "default", "task": "speed out: speed40hz", "config": config, "accuracy": speed40},
+                 {"set": "default", "task": "load out: load10", "config": config, "accuracy": 1.0},
+                 {"set": "hard", "task": "speed out: speed15hz", "config": config, "accuracy": hard},
+                 # the ceiling is not a cross-condition task: it must not count
+                 {"set": "hard", "task": "same condition, other repetition: x", "config": config,
+                  "accuracy": 1.0 - hard},
+                 {"set": "gfd a1", "task": "loads 0-40 -> 50-90", "config": config, "accuracy": 1.0},
+                 {"set": "gfd a2", "task": "loads 0-40 -> 50-90", "config": config, "accuracy": 0.6}]
+    ranked = _bench().rank_configurations(pd.DataFrame(rows))
+    assert list(ranked.index) == ["fair", "poor", "wide"]
+    assert list(ranked["keeps targets"]) == [True, True, False]
+    np.testing.assert_allclose(ranked.loc["fair", ["default", "hard", "gfd"]].astype(float), [0.985, 0.5, 0.8])
+    np.testing.assert_allclose(ranked.loc["wide", "mean"], (0.95 + 0.9 + 0.8) / 3)
