@@ -32,8 +32,11 @@ whole calibration is reproducible.  An effect with a ``local_share``
 (:class:`~gearpipe.gap.MeshTipRelief`, whose basin is narrower than the
 emulator resolves) spends that share of each calibration's evaluations last
 on a Nelder-Mead search of the measure itself from the best point
-(:func:`_local_search`).  The point kept is the evaluated one with
-the smallest gap on the calibration measure.  An all-integer space of at most
+(:func:`_local_search`).  The point kept is, of the evaluated ones whose
+gap on the calibration measure lies within 1 % of the plain simulation's
+gap of the smallest, the one whose feature means lie nearest the
+recording's (:func:`_final_point`: a shrunk Hotelling distance, what the
+domain classifier of the AUC agreement separates and the MMD hardly sees).  An all-integer space of at most
 ``budget`` points (the model index of :class:`~gearpipe.gap.DynamicModel`) is
 evaluated point by point instead.  An in-model effect (one evaluation is a
 simulation) is searched on at most its ``search_rows`` simulated signals,
@@ -45,7 +48,9 @@ Data-driven starts
 recorded batch asks every candidate for its :meth:`~gearpipe.gap.Effect.guess`:
 values in ``bounds`` replace the effect's own values as the first start (a
 transmission path's resonance where the recording's spectrum most exceeds the
-simulation's), other values are fixed on the effect (the per-tooth error
+simulation's; a shaft modulation's depths and phase off the demodulated mesh
+harmonic, where the search over the box alone ended half a turn off in
+phase), other values are fixed on the effect (the per-tooth error
 pattern that :class:`~gearpipe.gap.ToothProfileErrors` measures by
 demodulating the recording's mesh harmonics: a randomly drawn gear is another
 gear than the recording's, and no RMS makes its sidebands match), and so are
@@ -439,13 +444,61 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
             limit[0] = budget
             if n_local:
                 _local_search(evaluate, cache)
-        best_u = min(cache.values(), key=lambda t: t[0])[1]
+        best_u = _final_point(cache, Xr, score_before)
     best, Xs1, batch_after = features_for(best_u)
     score_after = _score(Xs1, Xr, measure, score_seed)
     cal = Calibration(name, dict(best.get_params()), float(score_before), float(score_after), max(len(cache), 1),
                       tuple(c.label for c in space), apply_seed)
     state = {"apply_seed": apply_seed, "score_seed": score_seed, "cache": cache}
     return cal, best, Xs1, score_seed, batch_after, state
+
+
+_FINAL_TOL = 0.01  # evaluations within this share of the plain simulation's gap of the best are near-best
+_MEAN_RIDGE = 0.3  # the correlation of the mean distance shrunk this far towards the identity
+
+
+def _mean_distance(X, Xr):
+    """Squared distance between the means of two feature tables as a linear classifier sees it.
+
+    The mean difference in pooled within-table standard deviations, weighted
+    by the inverse of the pooled within-table correlation shrunk
+    ``_MEAN_RIDGE`` of the way towards the identity (Hotelling's T² up to
+    the factor ``n_s n_r / (n_s + n_r)``, with a ridge: 27 features on 24
+    signals a side leave the plain correlation nearly singular).  A shift of
+    half a standard deviation in a few correlated features, which the
+    domain classifier (a logistic regression) separates, counts here while
+    the MMD hardly sees it.
+    """
+    mu, sd = Xr.mean(axis=0), Xr.std(axis=0)
+    sd = np.where(sd > _MIN_STD, sd, 1.0)
+    Zs, Zr = (X - mu) / sd, (Xr - mu) / sd
+    pooled = np.vstack([Zs - Zs.mean(axis=0), Zr - Zr.mean(axis=0)])
+    cov = np.atleast_2d(np.cov(pooled, rowvar=False))
+    scale = np.sqrt(np.maximum(np.diag(cov), _MIN_STD))
+    corr = cov / np.outer(scale, scale)
+    v = (Zs.mean(axis=0) - Zr.mean(axis=0)) / scale
+    return float(v @ np.linalg.solve((1 - _MEAN_RIDGE) * corr + _MEAN_RIDGE * np.eye(len(v)), v))
+
+
+def _final_point(cache, Xr, score_before):
+    """The box position a calibration keeps: of the near-best evaluations, the one whose mean is nearest.
+
+    Near-best: a gap at most ``_FINAL_TOL`` times the plain simulation's gap
+    above the smallest evaluated one.  Among them the MMD is flat (a bearing
+    tone's amplitude 10 % off, a tooth pattern's RMS 4 % off change it by a
+    few thousandths of the gap), while a linear domain classifier separates
+    the means they leave half a standard deviation apart in a few features;
+    :func:`_mean_distance` picks the one that leaves the means closest (on a
+    hidden bearing tone, the share of the domain AUC's excess removed rose
+    from 0.45 at the smallest MMD to 0.58, the MMD's shrinkage falling from
+    0.997 to 0.992).
+    """
+    done = [v for v in cache.values() if v[2] is not None and np.isfinite(v[0])]
+    if not done:
+        return min(cache.values(), key=lambda t: t[0])[1]
+    best = min(v[0] for v in done)
+    near = [v for v in done if v[0] <= best + _FINAL_TOL * max(float(score_before), 0.0)]
+    return min(near, key=lambda v: (_mean_distance(v[2], Xr), v[0]))[1]
 
 
 def _unmeasured(effect, guessed):
@@ -726,8 +779,10 @@ def calibrate_effect(effect: Effect | type[Effect] | str, sim_batch: SignalBatch
     Notes
     -----
     See the module docstring for the optimiser.  ``score_after`` never
-    exceeds the score at the effect's starting values; it may exceed
-    ``score_before`` when the effect only makes the match worse.
+    exceeds the score at the effect's starting values by more than 1 % of
+    ``score_before`` (the point kept is the near-best one whose feature
+    means lie nearest the recording's); it may exceed ``score_before`` when
+    the effect only makes the match worse.
     """
     effect = _resolve_effect(effect)
     Xr, Xs0, budget = _check_common(sim_batch, real_features, feature_fn, measure, budget, random_state)

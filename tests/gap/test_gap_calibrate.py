@@ -224,3 +224,25 @@ def test_calibration_keeps_the_local_share_of_the_budget(sim, real, monkeypatch)
     assert seen == [6] and cal.n_evals == 12
     calibrate_effect(AdditiveNoise(), sim, real, feature_fn=cheap_features, budget=12, random_state=0)
     assert seen == [6]  # no local share: no local search
+
+
+def test_final_point_prefers_the_near_best_fit_without_a_mean_shift():
+    """Of two fits within 1 % of the plain gap of each other, the one whose means match the recording's is
+    kept, even with the (slightly) larger MMD: a half-sd shift in two correlated features is what the domain
+    classifier separates and the MMD hardly sees.  Farther apart, the smaller gap wins as before."""
+    from gearpipe.gap._calibrate import _final_point, _mean_distance
+
+    gen = np.random.default_rng(3)
+    Xr = gen.normal(size=(24, 27))
+    clean = gen.normal(size=(24, 27))
+    shifted = clean.copy()
+    shifted[:, :2] += 0.6
+    assert _mean_distance(shifted, Xr) > _mean_distance(clean, Xr) + 0.3
+    u_shift, u_clean = np.array([0.2]), np.array([0.8])
+    cache = {(0.2,): (0.010, u_shift, shifted), (0.8,): (0.015, u_clean, clean),
+             (0.5,): (0.5, np.array([0.5]), None)}  # a refused point never wins
+    np.testing.assert_array_equal(_final_point(cache, Xr, score_before=1.0), u_clean)
+    # beyond the tolerance (0.005 > 0.01 * 0.1) the smaller gap is kept
+    np.testing.assert_array_equal(_final_point(cache, Xr, score_before=0.1), u_shift)
+    # no gap to speak of: the smallest score
+    np.testing.assert_array_equal(_final_point(cache, Xr, score_before=-1.0), u_shift)

@@ -283,3 +283,35 @@ def test_band_limit_guess_reads_clip_level_and_bits_off_the_samples(batches):
     step = 2 * g["clip_level"] / (2 ** g["bits"] - 1)
     assert step == pytest.approx(2 * 0.45 / (2**7 - 1), rel=0.1)  # the grid's step relative to the peak
     assert "bits" not in SensorBandLimit().guess(sim, real_base)  # float samples lie on no grid
+
+
+def test_refined_tooth_pattern_of_strong_errors(batches):
+    """Strong errors (0.25 amplitude, 0.2 rad timing): one refinement against the simulation with the first
+    estimate takes out the demodulation's systematic error (pattern seed 11: amplitude r 0.979 and RMS 13 %
+    high without it, 0.996 and 6 % with it)."""
+    sim, real_base = batches
+    rng = np.random.default_rng(11)
+    A, T = rng.standard_normal(Z1), rng.standard_normal(Z1)
+    real = ToothProfileErrors(0.25, 0.2, amplitude_errors=tuple(A), spacing_errors=tuple(T)).apply(
+        real_base, random_state=1)
+    g = ToothProfileErrors().guess(sim, real)
+    assert np.corrcoef(g["amplitude_errors"], A)[0, 1] > 0.993
+    assert g["amplitude_rms"] == pytest.approx(0.25, rel=0.09)
+    assert np.corrcoef(g["spacing_errors"], T)[0, 1] > 0.995
+
+
+def test_shaft_modulation_guess_reads_depths_and_phase_off_the_mesh(batches):
+    """Orders 1 and 2 of the demodulated first mesh harmonic give the depths and their common phase (the
+    search alone ended half a turn off in phase on a strong benchmark case); no modulation, small depths."""
+    from gearpipe.gap import ShaftModulation
+
+    sim, real_base = batches
+    real = ShaftModulation(am1=0.3, am2=0.1, pm1=0.4, phase=2.5).apply(real_base, random_state=1)
+    g = ShaftModulation().guess(sim, real)
+    assert set(g) == {"am1", "am2", "pm1", "pm2", "phase"}
+    assert g["am1"] == pytest.approx(0.3, abs=0.02) and g["am2"] == pytest.approx(0.1, abs=0.02)
+    assert g["pm1"] == pytest.approx(0.4, abs=0.03) and g["pm2"] < 0.03
+    assert g["phase"] == pytest.approx(2.5, abs=0.1)
+    plain = ShaftModulation().guess(sim, real_base)
+    assert max(plain[k] for k in ("am1", "am2", "pm1", "pm2")) < 0.03
+    assert ShaftModulation().guess(sim, dataclasses.replace(real_base, fs=None, speed=None)) == {}
