@@ -41,8 +41,8 @@ __all__ = ["BENCHMARK_CONFIG", "benchmark_batches", "gap_benchmark", "summarise_
 #: Overrides of the default simulation for the benchmark's two datasets.
 BENCHMARK_CONFIG = {"n_samples": 4096, "speeds": [30.0], "loads": [30.0], "repetitions": 12,
                     "severities": [0.0, 0.5], "model": "1dof", "warmup": 0.005}
-#: The issue's targets.
-TARGETS = {"top1_rate": 0.9, "median_shrinkage_mmd": 0.7, "median_shrinkage_auc": 0.7, "loo_flagged_rate": 0.8}
+#: The targets (top-1: 95 % of the withheld library effects).
+TARGETS = {"top1_rate": 0.95, "median_shrinkage_mmd": 0.7, "median_shrinkage_auc": 0.7, "loo_flagged_rate": 0.8}
 
 
 def benchmark_batches(config=None, *, seed=0):
