@@ -43,7 +43,7 @@ __all__ = ["DEFAULT_FEATURES", "FEATURE_FAMILIES", "DECOMPOSE_INPUTS", "INDICATO
 
 FEATURE_FAMILIES = ("paper", "indicators", "sidebands", "sideband_pattern", "harmonics", "all", "scale_free")
 #: Features that grow with the signal's level (sensor gain, transmission path, load): the
-#: 'scale_free' family is 'all' without them.
+#: 'scale_free' family is 'all' without them (and without the sideband pattern).
 LEVEL_FEATURES = ("c1_mean", "c1_std", "c1_rms", "c1_sqrt_amplitude", "c1_mean_abs", "c1_peak",
                   "c1_peak_to_peak", "c1_energy", "c2_energy", "ind_si")
 #: The feature settings that won the cross-condition suite (benchmarks/new_conditions.py; README).
