@@ -776,13 +776,21 @@ def mean_sideband_ratios(tsa: ArrayLike, z: int, *, harmonics: Sequence[int] = (
     array([-1., -1.])
     """
     harmonics, sidebands = tuple(harmonics), tuple(sidebands)
-    r = np.moveaxis(sideband_ratios(tsa, z, harmonics=harmonics, sidebands=sidebands, floor=floor, axis=axis),
-                    -1, 0)
-    r = r.reshape((len(harmonics), len(sidebands)) + r.shape[1:]).astype(np.float64)
+    r = sideband_ratios(tsa, z, harmonics=harmonics, sidebands=sidebands, floor=floor, axis=axis)
+    return _ratio_means(r, len(harmonics), len(sidebands)).astype(
+        np.result_type(np.asarray(tsa).dtype, np.float32), copy=False)
+
+
+def _ratio_means(ratios: np.ndarray, n_harmonics: int, n_sidebands: int) -> np.ndarray:
+    """:func:`mean_sideband_ratios` from the output of :func:`sideband_ratios` (harmonic-major, last axis).
+
+    Returns float64 of shape (..., n_sidebands + 1).
+    """
+    r = np.moveaxis(np.asarray(ratios, dtype=np.float64), -1, 0)
+    r = r.reshape((n_harmonics, n_sidebands) + r.shape[1:])
     per_s = r.mean(axis=0)
     total = np.log10((10.0 ** r).sum(axis=1)).mean(axis=0)
-    out = np.concatenate([per_s, total[None]], axis=0)
-    return np.moveaxis(out, 0, -1).astype(np.result_type(np.asarray(tsa).dtype, np.float32), copy=False)
+    return np.moveaxis(np.concatenate([per_s, total[None]], axis=0), 0, -1)
 
 
 def mesh_level_names(harmonics: Sequence[int] = (1, 2, 3, 4)) -> tuple[str, ...]:

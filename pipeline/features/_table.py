@@ -31,6 +31,7 @@ from ._indicators import (
     mean_sideband_ratios,
     mesh_harmonic_levels,
     mesh_level_names,
+    _ratio_means,
     sideband_ratio_names,
     sideband_ratios,
     tsa_components,
@@ -194,11 +195,15 @@ def _indicator_frame(signals, revs, spr, z, harmonics, family):
         if family not in ("sidebands", "sideband_pattern", "harmonics"):
             parts.append(gear_indicators(tsa, z))
             names += [n.lower() for n in INDICATOR_NAMES]
+        pattern = (sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS)
+                   if family in ("sideband_pattern", "all") else None)
         if family not in ("sideband_pattern", "harmonics"):
-            parts.append(mean_sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS))
+            # the means of the pattern where it is computed anyway (one spectrum per window, not two)
+            parts.append(mean_sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS) if pattern is None
+                         else _ratio_means(pattern, len(harmonics), len(_SIDEBANDS)))
             names += list(mean_sideband_ratio_names(_SIDEBANDS))
-        if family in ("sideband_pattern", "all"):
-            parts.append(sideband_ratios(tsa, z, harmonics=harmonics, sidebands=_SIDEBANDS))
+        if pattern is not None:
+            parts.append(pattern)
             names += list(sideband_ratio_names(harmonics, _SIDEBANDS))
         if family in ("harmonics", "all", "scale_free"):
             parts.append(mesh_harmonic_levels(tsa, z, harmonics=harmonics))
