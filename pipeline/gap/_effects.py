@@ -91,6 +91,7 @@ from sklearn.base import BaseEstimator
 from .._docs import make_fill_doc
 from .._validation import ParameterError, validate_type
 from ._guesses import _clipped_and_quantised, _envelope_line, _excess_frequency, _impact_band, _roll_off, _speed_ripple
+from ._demodulate import demodulated_pair, mesh_baseband, mesh_ratio, tooth_count
 from ..io._dataset import SignalBatch
 
 __all__ = [
@@ -258,24 +259,6 @@ def _check_below_nyquist(effect, name, values, fs):
                 f"{effect}: {name!r} must lie below the Nyquist frequency fs/2 = {fs / 2:g} Hz, "
                 f"got {v:g} Hz. Lower it or use a batch with a higher sampling rate."
             )
-
-
-def _tooth_count(batch, name):
-    """Teeth z1 of the input gear for every signal, int array of shape (n_signals,).
-
-    :func:`gearpipe.features._table._teeth`: ``meta['z1']``, the generator's
-    pair, or ``mesh_hz / speed_hz`` rounded; one value for the whole batch.
-    """
-    from ..features._table import _teeth
-
-    try:
-        z1 = _teeth(batch, None)
-    except (ParameterError, KeyError, ValueError, TypeError) as err:
-        raise ParameterError(f"{name} needs the number of teeth z1 of the input gear: {err}") from None
-    if z1 < 2:
-        raise ParameterError(f"{name} needs the number of teeth z1 of the input gear, an integer >= 2; the batch "
-                             f"gives {z1}.")
-    return np.full(batch.n_signals, z1, dtype=np.int64)
 
 
 def _impact_ringing(x, theta, angles, weights, resonance_hz, damping, amplitude, fs):
@@ -824,12 +807,12 @@ class ShaftModulation(Effect):
             into ``bounds``, am1 + am2 at most 1); ``{}`` when the batches
             cannot be demodulated (see :meth:`ToothProfileErrors.guess`).
         """
-        demodulated = ToothProfileErrors._demodulated(sim_batch, real_batch, type(self).__name__)
+        demodulated = demodulated_pair(sim_batch, real_batch, type(self).__name__, 1)
         if demodulated is None:
             return {}
         _, _, _, sim_bb, real_bb, groups = demodulated
         with np.errstate(all="ignore"):
-            ratio = ToothProfileErrors._mesh_ratio(sim_bb, real_bb, groups, 1)[0][0]
+            ratio = mesh_ratio(sim_bb, real_bb, groups, 1)[0][0]
             n = ratio.size
             am = 2 * np.fft.rfft(np.abs(ratio) - 1)[1:3] / n
             pm = 2 * np.fft.rfft(np.unwrap(np.angle(ratio)))[1:3] / n
@@ -948,7 +931,7 @@ class BearingTone(Effect):
         """
         out = {}
         try:
-            z1 = float(np.median(_tooth_count(sim_batch, type(self).__name__)))
+            z1 = float(np.median(tooth_count(sim_batch, type(self).__name__)))
         except ParameterError:
             z1 = None
         low, high = self.bounds["order"]
@@ -1257,8 +1240,6 @@ class ToothProfileErrors(Effect):
     # truncation leaks into the amplitude estimate (both found on benchmark-like simulations)
     _GUESS_HARMONICS = 5
     _GUESS_MAX_INDEX = 0.75
-    # the (condition, class) columns of the diagnosis (see check_compatible): synchronous averages per group
-    _GUESS_GROUPS = ("condition", "severity")
 
     def guess(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
         """The recording's per-tooth errors relative to the simulation, by mesh-harmonic demodulation.
@@ -1350,7 +1331,7 @@ class ToothProfileErrors(Effect):
            amplitude and phase demodulation of the meshing vibration. Journal of
            Vibration, Acoustics, Stress, and Reliability in Design, 108(2), 165-170.
         """
-        demodulated = self._demodulated(sim_batch, real_batch, type(self).__name__)
+        demodulated = demodulated_pair(sim_batch, real_batch, type(self).__name__, self._GUESS_HARMONICS)
         if demodulated is None:
             return {}
         z1, spr, n_max, sim_bb, real_bb, groups = demodulated
@@ -1363,7 +1344,7 @@ class ToothProfileErrors(Effect):
             estimate = type(self)(amplitude_rms=float(np.sqrt(np.mean(amp * amp))),
                                   spacing_rms=float(np.sqrt(np.mean(tau * tau))),
                                   amplitude_errors=tuple(amp), spacing_errors=tuple(tau))
-            sim_bb1 = self._mesh_baseband(estimate.apply(sim_batch, random_state=0), z1, spr, n_max)
+            sim_bb1 = mesh_baseband(estimate.apply(sim_batch, random_state=0), z1, spr, n_max)
             residual = self._measured_patterns(sim_bb1, real_bb, groups, z1, n_max)
         except (ParameterError, ValueError, TypeError):  # e.g. timing errors the effect refuses: keep step 5's
             residual = None
@@ -1377,46 +1358,6 @@ class ToothProfileErrors(Effect):
             "amplitude_rms": float(np.clip(np.sqrt(np.mean(amp * amp)), a_low, a_high)),
             "spacing_rms": float(np.clip(np.sqrt(np.mean(tau * tau)), s_low, s_high)),
         }
-
-    @classmethod
-    def _demodulated(cls, sim_batch, real_batch, name):
-        """Steps 1-2 of ``guess`` on both batches: (z1, S, harmonics, sim baseband, real baseband, groups) or None."""
-        from ..io import SignalBatch
-        from ._features import input_samples_per_rev
-
-        validate_type("sim_batch", sim_batch, SignalBatch)
-        validate_type("real_batch", real_batch, SignalBatch)
-        try:
-            z_sim, z_real = np.unique(_tooth_count(sim_batch, name)), np.unique(_tooth_count(real_batch, name))
-            spr_in = min(input_samples_per_rev(sim_batch).min(), input_samples_per_rev(real_batch).min())
-        except (ParameterError, KeyError, ValueError, TypeError):  # no z1 or angle, malformed or empty meta
-            return None
-        if z_sim.size != 1 or z_real.size != 1 or z_sim[0] != z_real[0]:
-            return None
-        z1 = int(z_sim[0])
-        spr = int(2 * z1 * np.floor(spr_in / (2 * z1)))
-        # harmonic h's band must lie below the anti-alias pass band of the resampling, 0.4 spr
-        n_max = min(cls._GUESS_HARMONICS, int(np.floor(0.4 * spr / z1 - 0.5))) if spr > 0 else 0
-        if n_max < 1:
-            return None
-        try:
-            sim_bb = cls._mesh_baseband(sim_batch, z1, spr, n_max)
-            real_bb = cls._mesh_baseband(real_batch, z1, spr, n_max)
-        except ParameterError:  # too short for the angle domain
-            return None
-        return z1, spr, n_max, sim_bb, real_bb, cls._groups(sim_batch.meta, real_batch.meta)
-
-    @classmethod
-    def _mesh_ratio(cls, sim_bb, real_bb, groups, n_harmonics):
-        """``R = M_real / M_sim`` per harmonic (step 3 of ``guess``), groups combined, and its variance."""
-        (d_s, m_s), (d_r, m_r) = sim_bb, real_bb
-        ratio, var, total = 0.0, 0.0, 0
-        for rows_s, rows_r in groups:
-            M_s, v_s = cls._modulation(d_s[rows_s, :n_harmonics], m_s[rows_s, :n_harmonics])
-            M_r, v_r = cls._modulation(d_r[rows_r, :n_harmonics], m_r[rows_r, :n_harmonics])
-            n = min(rows_s.sum(), rows_r.sum())
-            ratio, var, total = ratio + n * M_r / M_s, var + n**2 * (v_s + v_r), total + n
-        return ratio / total, np.maximum(var / total**2, 1e-300)
 
     def _measured_patterns(self, sim_bb, real_bb, groups, z1, n_max):
         """Steps 3-5 of ``guess``: the per-tooth (amplitude, timing) patterns without runout, or None if not finite."""
@@ -1453,62 +1394,9 @@ class ToothProfileErrors(Effect):
                 spec[k] = 0.0
         return np.fft.irfft(spec, n=z1)
 
-    @staticmethod
-    def _mesh_baseband(batch, z1, samples_per_rev, n_harmonics):
-        """Mesh harmonics 1 .. n_harmonics of every signal's synchronous average, shifted to order 0.
-
-        Returns
-        -------
-        d : complex ndarray of shape (n_signals, n_harmonics, samples_per_rev)
-            ``A(theta) exp(i phi(theta))`` of each harmonic over one revolution
-            (orders ``h z1 -+ z1/2`` moved to ``-+ z1/2``).
-        m : complex ndarray of shape (n_signals, n_harmonics)
-            The mesh lines (order ``h z1``), the mean of ``d`` over the revolution.
-
-        Raises
-        ------
-        ParameterError
-            If the signals are too short for the angle domain.
-        """
-        from ..order import time_synchronous_average
-        from ._features import _angle_domain, _channel, input_samples_per_rev
-
-        xa = _angle_domain(_channel(batch, 0), input_samples_per_rev(batch), samples_per_rev)
-        tsa, _ = time_synchronous_average(xa, samples_per_rev)
-        spec = np.fft.fft(tsa, axis=-1) / samples_per_rev  # complex amplitude at each integer order
-        k = np.arange(-(z1 // 2), z1 // 2 + 1)
-        w = np.ones(k.size)
-        if z1 % 2 == 0:  # orders h z1 -+ z1/2 lie halfway to the neighbouring harmonics: share them
-            w[0] = w[-1] = 0.5
-        base = np.zeros((tsa.shape[0], n_harmonics, samples_per_rev), dtype=complex)
-        for i, h in enumerate(range(1, n_harmonics + 1)):
-            np.add.at(base, (slice(None), i, np.mod(k, samples_per_rev)), w * spec[:, h * z1 + k])
-        return np.fft.ifft(base, axis=-1) * samples_per_rev, base[..., 0]
-
-    @classmethod
-    def _groups(cls, meta_sim, meta_real):
-        """Boolean row masks (sim, real) of the groups of ``_GUESS_GROUPS`` values both metas hold."""
-        cols = [c for c in cls._GUESS_GROUPS if c in meta_sim.columns and c in meta_real.columns]
-        key_s = list(zip(*(meta_sim[c] for c in cols))) if cols else [()] * len(meta_sim)
-        key_r = list(zip(*(meta_real[c] for c in cols))) if cols else [()] * len(meta_real)
-        shared = sorted(set(key_s) & set(key_r), key=str)
-        if not shared:
-            return [(np.ones(len(key_s), dtype=bool), np.ones(len(key_r), dtype=bool))]
-        return [(np.array([k == g for k in key_s]), np.array([k == g for k in key_r])) for g in shared]
-
-    @staticmethod
-    def _modulation(d, m):
-        """Common modulation ``M`` (n_harmonics, S) of signals ``d`` with lines ``m``, and its variance per harmonic."""
-        power = np.sum(np.abs(m) ** 2, axis=0)
-        M = np.sum(np.conj(m)[..., None] * d, axis=0) / power[:, None]
-        # scatter of the signals about their common modulation (additive noise, the simulator's own
-        # modulation at each signal's random mesh phase), then the variance of the weighted mean
-        sigma2 = np.sum(np.abs(d - m[..., None] * M) ** 2, axis=0).mean(axis=-1) / max(len(m) - 1, 1)
-        return M, sigma2 / power
-
     def _tooth_patterns(self, sim_bb, real_bb, groups, z1, n_harmonics):
         """Per-tooth amplitude and timing errors, float arrays of shape (z1,), centred (steps 3-5 of ``guess``)."""
-        ratio, var = self._mesh_ratio(sim_bb, real_bb, groups, n_harmonics)
+        ratio, var = mesh_ratio(sim_bb, real_bb, groups, n_harmonics)
         h = np.arange(1, n_harmonics + 1)
         amp = np.abs(ratio) - 1
         tau = np.unwrap(np.angle(ratio), axis=-1) / h[:, None]
@@ -1527,7 +1415,7 @@ class ToothProfileErrors(Effect):
     def _apply(self, x, batch, rng):
         name = type(self).__name__
         theta, speed = _shaft_angle(batch, name)
-        z = _tooth_count(batch, name)
+        z = tooth_count(batch, name)
         fs = float(batch.fs)
         n = x.shape[-1]
         a = np.zeros(theta.shape)
@@ -1619,7 +1507,7 @@ class BacklashRattle(Effect):
     def _apply(self, x, batch, rng):
         name = type(self).__name__
         theta, _ = _shaft_angle(batch, name)
-        z = _tooth_count(batch, name)
+        z = tooth_count(batch, name)
         fs = float(batch.fs)
         _check_below_nyquist(name, "resonance_hz", self.resonance_hz, fs)
         n_sig = theta.shape[0]
