@@ -12,7 +12,7 @@ domain (:func:`gap_features`), locates the gap (:func:`localise_gap`) and
 combines the best effects greedily.
 """
 from ._calibrate import Calibration, auc_agrees, calibrate_effect, diagnose_effects, gap_score, rank_effects
-from ._diagnose import GapDiagnosis, diagnose_gap
+from ._diagnose import GapDiagnosis, diagnose_gap, gap_feature_settings
 from ._features import gap_bands, gap_features, order_spectra
 from ._localise import localise_bands, localise_gap, residual_parts
 from ._report import log_report, write_report
@@ -96,6 +96,7 @@ __all__ = [
     "residual_parts",
     "GapDiagnosis",
     "diagnose_gap",
+    "gap_feature_settings",
     "write_report",
     "log_report",
 ]

@@ -63,7 +63,7 @@ from ._task import check_compatible
 from ..io._dataset import SignalBatch
 from ._effects import Effect
 
-__all__ = ["GapDiagnosis", "diagnose_gap"]
+__all__ = ["GapDiagnosis", "diagnose_gap", "gap_feature_settings"]
 
 # angle-domain resolution: this share of the input samples per revolution, so the features reach the
 # highest orders the anti-alias filter of the resampling passes (0.4 * samples_per_rev ~ 0.36 * input)
@@ -465,6 +465,54 @@ def _frequency_band_table(batches, fs, n_bands=12):
 
 
 # ----------------------------------------------------------------------------- the diagnosis
+def _feature_grid(sim_batch, real_batch, z1, n_harmonics):
+    """The angle grid (samples per revolution, revolutions) and the band keywords both batches share."""
+    from ._features import input_samples_per_rev
+
+    spr_sim, spr_real = input_samples_per_rev(sim_batch), input_samples_per_rev(real_batch)
+    n_revs = min(max_revs(sim_batch.n_samples, spr_sim), max_revs(real_batch.n_samples, spr_real))
+    spr = max(16, int(_ANGLE_SHARE * min(spr_sim.min(), spr_real.min())))
+    # 'usable': every mesh harmonic up to the usable order (a 1-DOF model puts most energy at harmonics 7-11)
+    usable = _usable_harmonics(z1, spr, _SIDEBAND_ORDERS, _BAND_WIDTH)
+    if isinstance(n_harmonics, str):
+        check_option("n_harmonics", n_harmonics, ("usable",))
+        n_harmonics = usable
+    n_harmonics = ensure_int("n_harmonics", n_harmonics, minimum=1)
+    return spr, n_revs, dict(n_harmonics=n_harmonics, sideband_orders=_SIDEBAND_ORDERS, width=_BAND_WIDTH,
+                             n_floor_bands=8)
+
+
+def gap_feature_settings(sim_batch: SignalBatch, real_batch: SignalBatch, *,
+                         n_harmonics: int | str = 3) -> dict[str, Any]:
+    """The :func:`gap_features` keywords :func:`diagnose_gap` uses for two batches (its ``settings['features']``).
+
+    The mesh order of the simulation, the angle grid both batches can
+    resample to (90 % of the fewer samples per input revolution) and the
+    revolutions both hold, the mesh and sideband bands.
+
+    Parameters
+    ----------
+    sim_batch, real_batch : SignalBatch
+        The simulation and the recording, as given to :func:`diagnose_gap`.
+    n_harmonics : int or 'usable', default=3
+        As in :func:`diagnose_gap`.
+
+    Returns
+    -------
+    dict
+        Keywords of :func:`gap_features`: ``z1``, ``samples_per_rev``, ``n_revs``,
+        ``n_harmonics``, ``sideband_orders``, ``width``, ``n_floor_bands``.
+
+    Raises
+    ------
+    ParameterError
+        If a batch gives no mesh order or samples per revolution, or ``n_harmonics`` is invalid.
+    """
+    z1 = mesh_order(sim_batch)
+    spr, n_revs, band_kw = _feature_grid(sim_batch, real_batch, z1, n_harmonics)
+    return dict(z1=z1, samples_per_rev=spr, n_revs=n_revs, **band_kw)
+
+
 def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
                  effects: Sequence[Effect | type[Effect] | str] | None = None,
                  feature_fn: Callable[..., Any] | None = None, measure: str = "mmd", budget: int = 30,
@@ -604,18 +652,7 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
                 f"The simulation has mesh order z1 = {z1:g} but the recording z1 = {z1_real:g}: "
                 "simulate the recorded gear pair."
             )
-    from ._features import input_samples_per_rev
-
-    spr_sim, spr_real = input_samples_per_rev(sim_batch), input_samples_per_rev(real_batch)
-    n_revs = min(max_revs(sim_batch.n_samples, spr_sim), max_revs(real_batch.n_samples, spr_real))
-    spr = max(16, int(_ANGLE_SHARE * min(spr_sim.min(), spr_real.min())))
-    # 'usable': every mesh harmonic up to the usable order (a 1-DOF model puts most energy at harmonics 7-11)
-    usable = _usable_harmonics(z1, spr, _SIDEBAND_ORDERS, _BAND_WIDTH)
-    if isinstance(n_harmonics, str):
-        check_option("n_harmonics", n_harmonics, ("usable",))
-        n_harmonics = usable
-    n_harmonics = ensure_int("n_harmonics", n_harmonics, minimum=1)
-    band_kw = dict(n_harmonics=n_harmonics, sideband_orders=_SIDEBAND_ORDERS, width=_BAND_WIDTH, n_floor_bands=8)
+    spr, n_revs, band_kw = _feature_grid(sim_batch, real_batch, z1, n_harmonics)
     feature_settings = None
     if feature_fn is None:
         feature_settings = dict(z1=z1, samples_per_rev=spr, n_revs=n_revs, **band_kw)

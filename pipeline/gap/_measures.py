@@ -575,8 +575,44 @@ def _groups_per_class(y, groups):
     return int(frame.groupby("y")["g"].nunique().min())
 
 
+def _reference_mask(mask, n, name):
+    mask = np.asarray(mask)
+    if mask.shape != (n,) or mask.dtype != bool:
+        raise ParameterError(f"{name!r} must be a boolean mask with one entry per row ({n}), got "
+                             f"{mask.dtype} of shape {mask.shape}.")
+    return mask
+
+
+def _healthy_referenced(Xs, ys, Xr, yr, groups_real, healthy_reference, sim_reference, healthy_label):
+    """Both sides minus the mean of their own healthy reference rows; the reference rows of the recording
+    (and a given ``sim_reference``) are removed from the rows returned."""
+    ref_r = _reference_mask(healthy_reference, len(Xr), "healthy_reference")
+    if not ref_r.any():
+        raise ParameterError("'healthy_reference' selects no recorded row.")
+    if np.any(yr[ref_r] != healthy_label):
+        raise ParameterError(f"'healthy_reference' selects recorded rows outside the healthy class {healthy_label!r}.")
+    if sim_reference is None:
+        ref_s, keep_s = ys == healthy_label, np.ones(len(Xs), bool)
+    else:
+        ref_s = _reference_mask(sim_reference, len(Xs), "sim_reference")
+        keep_s = ~ref_s
+    if not np.any(ref_s & (ys == healthy_label)) or np.any(ys[ref_s] != healthy_label):
+        raise ParameterError(f"The simulation's healthy reference must be rows of the healthy class {healthy_label!r} "
+                             "(at least one).")
+    Xs_ref = Xs - Xs[ref_s].mean(axis=0)
+    Xr_ref = Xr - Xr[ref_r].mean(axis=0)
+    ys, Xs_ref = ys[keep_s], Xs_ref[keep_s]
+    keep_r = ~ref_r
+    groups = None if groups_real is None else np.asarray(groups_real)[keep_r]
+    ys_, yr_ = ys, yr[keep_r]
+    if len(np.unique(ys_)) < 2 or len(np.unique(yr_)) < 2:
+        raise ParameterError("After the reference rows are set aside, each side needs at least two classes.")
+    return Xs_ref, ys_, Xr_ref[keep_r], yr_, groups
+
+
 def classifier_gap(Xs: ArrayLike, ys: ArrayLike, Xr: ArrayLike, yr: ArrayLike, *, groups_real: ArrayLike | None = None,
-                   n_boot: int = 100, alpha: float = 0.05,
+                   n_boot: int = 100, alpha: float = 0.05, healthy_reference: ArrayLike | None = None,
+                   sim_reference: ArrayLike | None = None, healthy_label: Any = 0,
                    random_state: int | np.random.Generator | None = None) -> dict[str, Any]:
     """How well a fault classifier trained on simulated features does on the recording.
 
@@ -587,6 +623,17 @@ def classifier_gap(Xs: ArrayLike, ys: ArrayLike, Xr: ArrayLike, yr: ArrayLike, *
     balanced accuracy of the same classifier cross-validated within the
     recording (folds by recording when ``groups_real`` is given).  The
     classifier gap is the reference minus the transfer accuracy.
+
+    With ``healthy_reference`` each side is first expressed relative to the
+    healthy state of its own domain, as a deployment starts from healthy
+    data of the real machine: the recorded rows minus the mean of the
+    recorded reference rows (healthy recordings set aside, never scored),
+    the simulated rows minus the mean of the simulation's healthy rows (or
+    of ``sim_reference``).  An offset between the domains that the healthy
+    and the faulty state share (sensor, transmission path, what the
+    simulator leaves out) cancels; what is left is the change from healthy,
+    which the classifier trained on the simulation must point the same way
+    as the recording's.
 
     Parameters
     ----------
@@ -604,6 +651,18 @@ def classifier_gap(Xs: ArrayLike, ys: ArrayLike, Xr: ArrayLike, yr: ArrayLike, *
         Bootstrap replicates of the transfer accuracy's interval.
     alpha : float, default=0.05
         The interval covers ``1 - alpha``.
+    healthy_reference : array-like of bool, shape (n_real,), optional
+        Recorded rows of the healthy class that serve as the recording's
+        healthy reference (e.g. healthy recordings at other operating
+        conditions, or the first windows of one); they are left out of the
+        scoring and of the within-recording reference.  None: no referencing.
+    sim_reference : array-like of bool, shape (n_sim,), optional
+        With ``healthy_reference``: the simulated rows that give the
+        simulation's healthy reference, left out of the training (e.g. the
+        simulation at the conditions of the recorded reference).  None: every
+        simulated row of ``healthy_label``, kept in the training.
+    healthy_label : default=0
+        The healthy class.
     random_state : None, int or numpy.random.Generator
         Seed of the random numbers: None, an int or a numpy.random.Generator.
 
@@ -618,8 +677,28 @@ def classifier_gap(Xs: ArrayLike, ys: ArrayLike, Xr: ArrayLike, yr: ArrayLike, *
     Raises
     ------
     ParameterError
-        If the tables do not match, a side holds fewer than two classes, or
-        the recording holds a class the simulation lacks.
+        If the tables do not match, a side holds fewer than two classes, the
+        recording holds a class the simulation lacks, or a reference mask does
+        not match its table or holds no row of the healthy class (a recorded
+        reference row of another class is refused too).
+
+    Examples
+    --------
+    A recording offset from the simulation in every feature, healthy and
+    faulty alike: the classifier trained on the simulation calls every
+    recorded row faulty, until both sides are referenced to their healthy rows.
+
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> ys = np.repeat([0, 1], 40)
+    >>> Xs = rng.normal(size=(80, 3)) + 3.0 * ys[:, None]
+    >>> yr = np.repeat([0, 1], [60, 40])
+    >>> Xr = rng.normal(size=(100, 3)) + 3.0 * yr[:, None] + 10.0
+    >>> round(classifier_gap(Xs, ys, Xr, yr, random_state=0)["accuracy"], 2)
+    0.5
+    >>> ref = np.arange(100) < 20  # 20 healthy rows set aside as the recording's reference
+    >>> classifier_gap(Xs, ys, Xr, yr, healthy_reference=ref, random_state=0)["accuracy"] > 0.9
+    True
     """
     from sklearn.linear_model import LogisticRegression
     from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold
@@ -640,6 +719,11 @@ def classifier_gap(Xs: ArrayLike, ys: ArrayLike, Xr: ArrayLike, yr: ArrayLike, *
         raise ParameterError(f"The recording holds classes {missing} that the simulation lacks.")
     n_boot = ensure_int("n_boot", n_boot, minimum=1)
     rng = np.random.default_rng(random_state)
+    if healthy_reference is not None:
+        Xs, ys, Xr, yr, groups_real = _healthy_referenced(Xs, ys, Xr, yr, groups_real, healthy_reference,
+                                                         sim_reference, healthy_label)
+    elif sim_reference is not None:
+        raise ParameterError("'sim_reference' needs 'healthy_reference': the recording's side of the referencing.")
 
     def make():
         return make_pipeline(StandardScaler(), LogisticRegression(max_iter=2000))

@@ -128,3 +128,9 @@ def test_features_can_reach_every_usable_mesh_harmonic(small_batches):
     assert {f"mesh{expected}", f"mesh{expected}_sb3"} <= cols and f"mesh{expected + 1}" not in cols
     with pytest.raises(ParameterError, match="n_harmonics"):
         diagnose_gap(*small_batches, n_harmonics="all", budget=2, n_boot=10)
+
+
+def test_gap_feature_settings_are_the_diagnosis_features(batches, diagnosis):
+    from gearpipe.gap import gap_feature_settings
+
+    assert gap_feature_settings(*batches) == diagnosis.settings["features"]

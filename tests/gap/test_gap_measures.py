@@ -221,3 +221,69 @@ def test_bootstrap_interval_holds_its_estimate_on_a_null_case(measure):
         Xs, Xr = gen.normal(size=(36, 8)), gen.normal(size=(36, 8))
         est, low, high = _measure_with_ci(Xs, Xr, measure, 30, 0.05, np.random.default_rng(seed))
         assert low <= est <= high, (est, low, high)
+
+
+def _domains(offset_real, n_faulty_real=80, seed=0):
+    """Simulated healthy/faulty rows (faulty +3 in every feature) and a recording with the same change, moved by
+    ``offset_real`` in every feature, healthy and faulty alike; 20 healthy recorded rows first, then 20 more, then
+    the faulty ones (80 %: the mean of all recorded rows lies near the faulty state)."""
+    gen = np.random.default_rng(seed)
+    ys = np.repeat([0, 1], 40)
+    Xs = gen.normal(size=(80, 4)) + 3.0 * ys[:, None]
+    yr = np.repeat([0, 1], [40, n_faulty_real])
+    Xr = gen.normal(size=(len(yr), 4)) + 3.0 * yr[:, None] + offset_real
+    return Xs, ys, Xr, yr
+
+
+def test_classifier_gap_healthy_reference_removes_a_shared_domain_offset():
+    from gearpipe.gap import classifier_gap
+
+    Xs, ys, Xr, yr = _domains(10.0)
+    ref = np.arange(len(yr)) < 20
+    plain = classifier_gap(Xs, ys, Xr, yr, n_boot=20, random_state=0)
+    referenced = classifier_gap(Xs, ys, Xr, yr, healthy_reference=ref, n_boot=20, random_state=0)
+    assert plain["accuracy"] == pytest.approx(0.5)  # every recorded row called faulty
+    assert referenced["accuracy"] > 0.95 and referenced["accuracy_low"] > 0.9
+    # the reference is the healthy state: centring the recording on all its rows (mostly faulty) does not do it
+    centred = classifier_gap(Xs - Xs[ys == 0].mean(0), ys, Xr - Xr.mean(0), yr, n_boot=20, random_state=0)
+    assert centred["accuracy"] < 0.7
+    # without an offset the referencing changes nothing that matters
+    Xs0, ys0, Xr0, yr0 = _domains(0.0)
+    assert classifier_gap(Xs0, ys0, Xr0, yr0, healthy_reference=ref, n_boot=20, random_state=0)["accuracy"] > 0.95
+
+
+def test_classifier_gap_sim_reference_is_the_simulation_at_the_reference_condition():
+    # the simulation at condition A (offset 0) gives the reference, the classifier is trained at condition B
+    # (offset 5); the recording's reference is its healthy rows at A (offset 10), its scored rows are at B (15)
+    from gearpipe.gap import classifier_gap
+
+    gen = np.random.default_rng(1)
+    ys = np.repeat([0, 0, 1], 30)
+    cond_b = np.repeat([False, True, True], 30)
+    Xs = gen.normal(size=(90, 3)) + 3.0 * ys[:, None] + 5.0 * cond_b[:, None]
+    yr = np.repeat([0, 0, 1], [30, 30, 30])
+    ref = np.repeat([True, False, False], 30)
+    Xr = gen.normal(size=(90, 3)) + 3.0 * yr[:, None] + 10.0 + 5.0 * (~ref)[:, None]
+    good = classifier_gap(Xs, ys, Xr, yr, healthy_reference=ref, sim_reference=~cond_b, n_boot=20, random_state=0)
+    assert good["accuracy"] > 0.95
+    # the simulation trained at both conditions and referenced to all its healthy rows misses the condition
+    pooled = classifier_gap(Xs, ys, Xr, yr, healthy_reference=ref, n_boot=20, random_state=0)
+    assert pooled["accuracy"] < 0.7
+
+
+def test_classifier_gap_healthy_reference_is_checked():
+    from gearpipe.gap import classifier_gap
+
+    Xs, ys, Xr, yr = _domains(10.0)
+    with pytest.raises(ParameterError, match="outside the healthy class"):
+        classifier_gap(Xs, ys, Xr, yr, healthy_reference=yr == 1)
+    with pytest.raises(ParameterError, match="boolean mask"):
+        classifier_gap(Xs, ys, Xr, yr, healthy_reference=np.ones(3, bool))
+    with pytest.raises(ParameterError, match="selects no recorded row"):
+        classifier_gap(Xs, ys, Xr, yr, healthy_reference=np.zeros(len(yr), bool))
+    with pytest.raises(ParameterError, match="needs 'healthy_reference'"):
+        classifier_gap(Xs, ys, Xr, yr, sim_reference=ys == 0)
+    with pytest.raises(ParameterError, match="healthy class 0"):
+        classifier_gap(Xs, ys, Xr, yr, healthy_reference=np.arange(len(yr)) < 20, sim_reference=ys == 1)
+    with pytest.raises(ParameterError, match="two classes"):  # every healthy recorded row set aside
+        classifier_gap(Xs, ys, Xr, yr, healthy_reference=yr == 0)
