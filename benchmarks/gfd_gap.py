@@ -28,8 +28,15 @@ What it does:
   relative to its healthy signals at those loads, trained at the scored
   loads; on the gap features and on the default feature family
   (:data:`gearpipe.features.DEFAULT_FEATURES`, ``scale_free``), loads 0-40 %
-  as the reference and 50-90 % scored, and back. ``--classifier-only`` runs
-  only this part and the plain rows (about a minute), not the diagnosis.
+  as the reference and 50-90 % scored, and back; and with the first 5
+  windows of the healthy recording at every scored load as that load's
+  reference (not scored), the twin relative to its healthy signals at each
+  load; and the severity pipeline with its healthy-reference correction
+  (``make_severity_pipeline('logreg', projection='reference')``, the
+  recordings' conditions renamed so that each takes its own flagged
+  reference windows) on the mesh-harmonic levels and on ``scale_free``.
+  ``--classifier-only`` runs only these rows and the plain one (about a
+  minute), not the diagnosis.
 
 The recorded data stay in ``../shared/data/gfd`` (``--data`` or
 ``GEARPIPE_DATA`` name the folder that holds ``gfd/``).
@@ -123,20 +130,65 @@ def first_windows_referenced(twin, real, feature_fn, test_loads, *, n_windows=5,
                           groups_real=re.meta["recording_id"].to_numpy()[~ref], n_boot=n_boot, random_state=seed)
 
 
-def _default_family(batch):
-    """The default feature family (``scale_free``) of every signal, one row per signal in batch order."""
-    from gearpipe.features import DEFAULT_FEATURES, family_columns, feature_table
+_TABLES = []  # (batch, its feature table): the whole twin and recordings are extracted once
+
+
+def _feature_table(batch):
+    """feature_table (all families, the default settings) of every signal, one row per signal in batch order."""
+    from gearpipe.features import DEFAULT_FEATURES, feature_table
+
+    for cached, table in _TABLES:
+        if cached is batch:
+            return table
 
     settings = {k: v for k, v in DEFAULT_FEATURES.items() if k != "features"}
     table = feature_table(batch, features="all", n_jobs=1, progress=False, **settings)
-    # one window per signal (4300 samples hold one 4-revolution window); the table's rows follow the windowing,
-    # not the batch, so they are put back in batch order by the signal they were cut from
+    # one window per signal (4300 samples hold one 4-revolution window); the table's rows follow the windowing
+    # (sorted by signal id), not the batch, so they are put back in batch order by the signal they were cut from
     ids = batch.meta["signal_id"].astype(str).to_numpy()
     parent = table["parent_signal_id"].astype(str).to_numpy()
     if len(table) != batch.n_signals or set(parent) != set(ids):
         raise RuntimeError(f"feature_table gave {len(table)} windows for {batch.n_signals} signals, not one each")
-    table = table.set_index(parent).loc[ids]
-    return table[family_columns(table, DEFAULT_FEATURES["features"])].reset_index(drop=True)
+    table = table.set_index(parent).loc[ids].reset_index(drop=True)
+    _TABLES.append((batch, table))
+    return table
+
+
+def _default_family(batch):
+    """The default feature family (``scale_free``) of every signal, one row per signal in batch order."""
+    from gearpipe.features import DEFAULT_FEATURES, family_columns
+
+    table = _feature_table(batch)
+    return table[family_columns(table, DEFAULT_FEATURES["features"])]
+
+
+def severity_pipeline_referenced(twin, real, family, test_loads, *, n_windows=5, classifier="logreg"):
+    """Balanced accuracy on the recordings at ``test_loads`` of the severity pipeline trained on the twin with the
+    healthy-reference correction (``make_severity_pipeline(classifier, projection='reference')``, the default
+    selection), feature ``family`` of the default feature settings.
+
+    The recordings' conditions are renamed so that none is a twin's: each then takes its reference from its own
+    flagged rows, the first ``n_windows`` windows of the healthy recording at that load (never scored), as
+    ``benchmarks/new_conditions.py`` does at an unseen condition; the twin's conditions from its healthy signals.
+    """
+    import pandas as pd
+    from sklearn.metrics import balanced_accuracy_score
+
+    from gearpipe.features import family_columns
+    from gearpipe.models import DEFAULT_SEVERITY, make_severity_pipeline, severity_fit_params
+
+    tw = _feature_table(twin)
+    re = _feature_table(real).copy()
+    re["condition"] = "recorded_" + re["condition"].astype(str)
+    cols = family_columns(re, family)
+    re = re[np.isin(re["load"].to_numpy(float), test_loads)]
+    start = re["start_sample"].to_numpy(int) // real.n_samples  # window number within its recording
+    reference = (re["severity"].to_numpy(int) == 0) & (start < n_windows)
+    pipe = make_severity_pipeline(random_state=0, feature_columns=cols,
+                                  **{**DEFAULT_SEVERITY, "classifier": classifier, "projection": "reference"})
+    pipe.fit(tw, tw["severity"].to_numpy(int), **severity_fit_params(pipe, tw))
+    pred = np.asarray(pipe.predict(pd.DataFrame(re).assign(reference=reference)))
+    return balanced_accuracy_score(re["severity"].to_numpy(int)[~reference], pred[~reference])
 
 
 def _print_referenced(twin, real, gap_fn, seed):
@@ -155,6 +207,12 @@ def _print_referenced(twin, real, gap_fn, seed):
                 r = first_windows_referenced(twin, real, fn, test_loads, seed=seed)
             rows.append(f"  {name}, reference the first 5 healthy windows at each load, scored {test_loads[0]}-"
                         f"{test_loads[-1]} %: {r['accuracy']:.3f} [{r['accuracy_low']:.3f}, {r['accuracy_high']:.3f}]")
+    for family in ("harmonics", "scale_free"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            accs = [severity_pipeline_referenced(twin, real, family, t) for t in (TEST_LOADS, CAL_LOADS)]
+        rows.append(f"  severity pipeline (logreg, projection='reference'), {family}, reference the first 5 healthy "
+                    f"windows at each load: scored 50-90 % {accs[0]:.3f}, scored 0-40 % {accs[1]:.3f}")
     print("severity classifier trained on the plain twin, each domain referenced to its healthy state at the "
           "reference loads (balanced accuracy on the recordings, interval over windows):")
     print("\n".join(rows))
