@@ -61,9 +61,10 @@ SHRINK = {
     "gearpipe transfer": "--seeds 0,1",
     "gearpipe gap diagnose": "--effects AdditiveNoise,TransmissionPath --budget 4 --n-boot 10",
     "gearpipe gap benchmark": "--effects AdditiveNoise --strengths 2 --seeds 0 --repetitions 3 --budget 4 --n-boot 10 --jobs 1 --controls none --candidates library",
-    "benchmarks/simulate.py": "--n-signals 2 --n-samples 64 --n-ref 1 --model 1dof",
+    "benchmarks/simulate.py": "--n-signals 2 --n-samples 64 --n-ref 1 --model 1dof --grid-samples 256",
     "benchmarks/features.py": "--n 8 --n-times 256 --jobs 1 --n-parallel 8 --n-eemd 2 --repeats 1 --ceiling-seconds 0.02",
     "benchmarks/features_memory.py": "--windows 200 --window 64",
+    "benchmarks/one_recording_per_class.py": "--loads 0 --seeds 0",
 }
 #: Lines that are not run, with the reason.
 NOT_RUN = {

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from gearpipe._validation import ParameterError
-from gearpipe.gap import EFFECTS
 from gearpipe.gap._benchmark import (
     TARGETS,
     format_benchmark,
@@ -21,6 +20,8 @@ from gearpipe.gap._benchmark import (
 from gearpipe.tracking import Tracker
 
 HIDDEN = ["AdditiveNoise", "ToothProfileErrors"]
+#: Candidates: the hidden effects and the ones that mimicked them best in the full benchmark (best other).
+CANDIDATES = HIDDEN + ["BacklashRattle", "ShaftModulation", "BearingTone"]
 
 
 @pytest.fixture(scope="module")
@@ -30,9 +31,10 @@ def batches(small_batches):
 
 @pytest.fixture(scope="module")
 def cases(batches):
-    # the post-processing library as candidates (the in-model ones re-simulate: test_gap_inmodel.py)
+    # the hidden effects and their closest mimics as candidates (the whole library costs 3 times as much;
+    # the in-model ones re-simulate: test_gap_inmodel.py)
     return gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20,
-                         candidates=list(EFFECTS))
+                         candidates=CANDIDATES)
 
 
 def test_independent_recording_base(batches):
@@ -74,11 +76,15 @@ def test_errors(batches):
         gap_benchmark(*batches, effects=["AdditiveNoise"], strengths=(4,))
 
 
-def test_parallel_cases_give_the_serial_table(batches, cases):
-    parallel = gap_benchmark(*batches, effects=HIDDEN, strengths=(2,), seeds=(0,), budget=20, n_boot=20, n_jobs=2,
-                             candidates=list(EFFECTS))
-    cols = ["effect", "verdict", "shrinkage_mmd", "shrinkage_auc", "param_error", "loo_verdict"]
-    assert parallel[cols].equals(cases[cols])
+def test_parallel_cases_give_the_serial_table(batches):
+    # a cheap benchmark (two candidates, a small budget): the property is the dispatch, not the diagnosis
+    kw = dict(effects=["AdditiveNoise"], strengths=(1, 2), seeds=(0,), budget=3, n_boot=10,
+              candidates=["AdditiveNoise", "TransmissionPath"])
+    serial = gap_benchmark(*batches, **kw)
+    parallel = gap_benchmark(*batches, n_jobs=2, **kw)
+    assert list(serial["strength"]) == [1, 2]
+    cols = [c for c in serial.columns if c != "seconds"]
+    assert parallel[cols].equals(serial[cols])
 
 
 def test_null_control_answers_no_significant_gap():

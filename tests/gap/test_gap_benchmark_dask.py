@@ -21,7 +21,9 @@ def cluster():
 @pytest.mark.filterwarnings("ignore:localise_gap:UserWarning")  # 4 signals per group at this size
 def test_cases_on_a_cluster_equal_the_serial_table(cluster):
     # a null case ('no significant gap') and one the library cannot explain (every candidate calibrated)
-    kw = dict(sizes=(8,), cases=("null", "square_law"), budget=1, n_boot=10, config=GRID)
+    # two candidates (the dispatch is the property, not the diagnosis)
+    kw = dict(sizes=(8,), cases=("null", "square_law"), budget=1, n_boot=10, config=GRID,
+              effects=["AdditiveNoise", "TransmissionPath"])
     serial = control_benchmark(**kw)
     seen = []
     with distributed.Client(cluster) as client:
