@@ -5,6 +5,7 @@ Usage::
     python benchmarks/new_conditions.py                  # default + harder simulation + GFD (when present)
     python benchmarks/new_conditions.py --sets default   # one set
     python benchmarks/new_conditions.py --quick          # small grids, for a smoke run
+    python benchmarks/new_conditions.py --sets hard --window-revs 8 --hop-revs 2   # longer, overlapping windows
 
 Every task splits whole operating conditions (so whole recordings):
 
@@ -42,7 +43,17 @@ default; each working-condition correction (nap, regression, reference,
 none); each feature family; each classifier; the condition columns on; no
 feature selection; and the plain baseline: logistic regression on
 seven raw-window statistics. Feature tables are cached under
-``runs/cache/new_conditions/``.
+``runs/cache/new_conditions/``, named by their settings (the window and hop
+among them).
+
+``--window-revs`` / ``--hop-revs`` cut every set's windows longer or
+overlapping (default: ``DEFAULT_FEATURES``'s, no overlap). The windows of a
+recording stay on its side of every split (each task splits whole
+recordings, checked; the healthy references and the ceiling's repetitions
+are whole recordings too). A set whose records do not cover a window (plus
+the revolution order tracking drops at each end) stops the run before any
+table is computed: the main job's 0.4-s records hold 6 usable revolutions at
+20 Hz, so longer windows there need ``--n-samples``.
 """
 from __future__ import annotations
 
@@ -112,13 +123,49 @@ def _gfd_batches(root, channels):
 _TABLE_VERSION = 3
 
 
+def table_settings(window_revs=None, hop_revs=None):
+    """The feature-table settings of a run: :data:`DEFAULT_FEATURES` without the family, with the window.
+
+    ``window_revs``: window length in revolutions (None: the default's);
+    ``hop_revs``: the step between window starts (None, or the window
+    itself: no overlap, and then the settings, so the cache key, are the
+    default's of that window). Every setting names the cached table.
+    """
+    from gearpipe._validation import ensure_int
+    from gearpipe.features import DEFAULT_FEATURES
+
+    settings = {k: v for k, v in DEFAULT_FEATURES.items() if k != "features"}
+    if window_revs is not None:
+        settings["window_revs"] = ensure_int("window_revs", window_revs, minimum=1)
+    if hop_revs is not None and ensure_int("hop_revs", hop_revs, minimum=1) != settings["window_revs"]:
+        settings["hop_revs"] = int(hop_revs)
+    return settings
+
+
+def _table_path(name, batch, settings, cache):
+    # the table's version joins the key: a table cached before a feature was added lacks its columns
+    key = hashlib.sha256(json.dumps({**settings, "table": _TABLE_VERSION}, sort_keys=True).encode()).hexdigest()[:12]
+    return cache / f"{name}-{key}-{batch.n_signals}x{batch.n_samples}.parquet"
+
+
+def _check_windows(name, batch, settings):
+    """Raise a ParameterError naming the set when its records are too short for the run's windows."""
+    from gearpipe._validation import ParameterError
+    from gearpipe.order import angle_windows
+
+    try:
+        angle_windows(batch, settings["window_revs"], hop=settings.get("hop_revs"),
+                      samples_per_rev=settings["samples_per_rev"])
+    except ParameterError as err:
+        raise ParameterError(f"set {name!r}: {err} (--window-revs {settings['window_revs']}; longer simulated "
+                             "records: --n-samples)") from None
+
+
 def _table(name, batch, settings, cache, jobs, progress):
     """Feature table (all families) plus the seven raw statistics of the same windows, cached."""
     from gearpipe.features import feature_table
 
-    # the table's version joins the key: a table cached before a feature was added lacks its columns
-    key = hashlib.sha256(json.dumps({**settings, "table": _TABLE_VERSION}, sort_keys=True).encode()).hexdigest()[:12]
-    path = cache / f"{name}-{key}-{batch.n_signals}x{batch.n_samples}.parquet"
+    path = _table_path(name, batch, settings, cache)
     if path.exists():
         return pd.read_parquet(path)
     table = feature_table(batch, features="all", n_jobs=jobs, progress=progress, raw_statistics=True, **settings)
@@ -267,6 +314,10 @@ def main(argv=None):
                         help=f"measurement noise of the harder set, dB SNR (default: {HARD_SNR_DB:g})")
     parser.add_argument("--n-samples", type=int, help="record length of the simulated sets, in samples "
                         "(default: each set's own; a longer record averages more revolutions)")
+    parser.add_argument("--window-revs", type=int, help="window length in input-shaft revolutions "
+                        "(default: DEFAULT_FEATURES's; every record must cover it plus one revolution at each end)")
+    parser.add_argument("--hop-revs", type=int, help="step between window starts in revolutions (default: the "
+                        "window, no overlap); overlapping windows of a recording stay on its side of every split")
     parser.add_argument("--out", default=str(ROOT / "runs" / "new_conditions.csv"))
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
@@ -275,11 +326,13 @@ def main(argv=None):
 
     progress = not args.no_progress
     cache = ROOT / "runs" / "cache" / "new_conditions"
-    settings = {k: v for k, v in DEFAULT_FEATURES.items() if k != "features"}
+    settings = table_settings(args.window_revs, args.hop_revs)
     default = {**DEFAULT_SEVERITY, "family": DEFAULT_FEATURES["features"]}
-    frames = []
+    print(f"windows of {settings['window_revs']} revolutions, hop {settings.get('hop_revs', settings['window_revs'])}")
+    # every set's data first, and its records checked against the window, so that a set too short for the
+    # window stops the run before any table is computed (a set left out would keep its targets vacuously)
+    sets = []
     for name in args.sets.split(","):
-        t0 = time.perf_counter()
         if name == "gfd":
             import os
 
@@ -287,18 +340,25 @@ def main(argv=None):
             if not (data / "gfd").is_dir():
                 print(f"gfd: skipped, no recordings under {data / 'gfd'}")
                 continue
-            for ch, batch in _gfd_batches(data / "gfd", args.channels.split(",")):
-                table = _table(f"gfd-{ch}", batch, settings, cache, args.jobs, progress)
-                frames.append(run_set(f"gfd {ch}", table, default))
+            sets += [(f"gfd {ch}", f"gfd-{ch}", batch) for ch, batch in _gfd_batches(data / "gfd",
+                                                                                      args.channels.split(","))]
         else:
             batch = _simulated(name, args.quick, progress, cache, args.n_samples, args.snr_db)
             # the noise is added after the cached simulation: its level names the cached table
             noise = f"-snr{args.snr_db:g}" if name == "hard" and args.snr_db != HARD_SNR_DB else ""
-            table = _table(f"{name}{'-quick' if args.quick else ''}{noise}", batch, settings,
-                           cache, args.jobs, progress)
-            frames.append(run_set(name, table, default))
-        print(f"{name}: {time.perf_counter() - t0:.0f} s")
+            sets.append((name, f"{name}{'-quick' if args.quick else ''}{noise}", batch))
+    for label, name, batch in sets:
+        if not _table_path(name, batch, settings, cache).exists():
+            _check_windows(label, batch, settings)
+    frames = []
+    for label, name, batch in sets:
+        t0 = time.perf_counter()
+        table = _table(name, batch, settings, cache, args.jobs, progress)
+        t1 = time.perf_counter()
+        frames.append(run_set(label, table, default))
+        print(f"{label}: {time.perf_counter() - t0:.0f} s (table {t1 - t0:.0f} s, {len(table)} windows)")
     df = pd.concat(frames, ignore_index=True)
+    df = df.assign(window_revs=settings["window_revs"], hop_revs=settings.get("hop_revs", settings["window_revs"]))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     df.to_csv(out, index=False)

@@ -70,3 +70,80 @@ def test_the_default_rule_ranks_by_the_mean_over_sets_among_configurations_that_
     assert list(ranked["keeps targets"]) == [True, True, False]
     np.testing.assert_allclose(ranked.loc["fair", ["default", "hard", "gfd"]].astype(float), [0.985, 0.5, 0.8])
     np.testing.assert_allclose(ranked.loc["wide", "mean"], (0.95 + 0.9 + 0.8) / 3)
+
+
+class _Stop(Exception):
+    pass
+
+
+def _settings_of_run(monkeypatch, argv):
+    """The table settings and cache path main() hands to _table for ``argv`` (nothing computed)."""
+    mod = _bench()
+    seen = {}
+
+    class Batch:
+        n_signals, n_samples = 4, 1024
+
+    def table(name, batch, settings, cache, jobs, progress):
+        seen.update(settings=settings, path=mod._table_path(name, batch, settings, cache))
+        raise _Stop
+
+    monkeypatch.setattr(mod, "_simulated", lambda *a, **k: Batch())
+    monkeypatch.setattr(mod, "_check_windows", lambda *a: None)
+    monkeypatch.setattr(mod, "_table", table)
+    try:
+        mod.main(["--sets", "hard", "--no-progress", *argv])
+    except _Stop:
+        pass
+    return seen["settings"], seen["path"]
+
+
+def test_the_window_options_reach_the_table_settings_and_its_cache_key(monkeypatch):
+    from gearpipe.features import DEFAULT_FEATURES
+
+    settings, path = _settings_of_run(monkeypatch, [])
+    # without the options the run's settings (so the cached tables) are the default's
+    assert settings == {k: v for k, v in DEFAULT_FEATURES.items() if k != "features"}
+    assert _settings_of_run(monkeypatch, ["--hop-revs", str(DEFAULT_FEATURES["window_revs"])])[1] == path
+    longer, longer_path = _settings_of_run(monkeypatch, ["--window-revs", "8", "--hop-revs", "2"])
+    assert longer["window_revs"] == 8 and longer["hop_revs"] == 2
+    assert longer_path != path
+    other_hop = _settings_of_run(monkeypatch, ["--window-revs", "8", "--hop-revs", "4"])[1]
+    assert len({path, longer_path, other_hop}) == 3
+
+
+def test_the_table_is_cut_with_the_run_window(monkeypatch, tmp_path):
+    import gearpipe.features
+
+    mod = _bench()
+    calls = []
+
+    def fake(batch, **kw):
+        calls.append(kw)
+        return pd.DataFrame({"x": [float(kw["window_revs"])]})
+
+    class Batch:
+        n_signals, n_samples = 4, 1024
+
+    monkeypatch.setattr(gearpipe.features, "feature_table", fake)
+    a = mod._table("hard", Batch(), mod.table_settings(8, 2), tmp_path, 1, False)
+    b = mod._table("hard", Batch(), mod.table_settings(16, 4), tmp_path, 1, False)
+    assert [(c["window_revs"], c.get("hop_revs")) for c in calls] == [(8, 2), (16, 4)]
+    assert a["x"].iloc[0] == 8 and b["x"].iloc[0] == 16 and len(list(tmp_path.glob("*.parquet"))) == 2
+    mod._table("hard", Batch(), mod.table_settings(8, 2), tmp_path, 1, False)  # read from its own cache
+    assert len(calls) == 2
+
+
+def test_records_too_short_for_the_window_stop_with_the_set_named():
+    import pytest
+    from gearpipe._validation import ParameterError
+    from gearpipe.io import SignalBatch
+
+    meta = pd.DataFrame([dict(signal_id="r0", recording_id="r0", fault_type="healthy", severity=0,
+                              severity_value=0.0, speed_hz=20.0, load=10.0, mesh_hz=400.0, condition="c")])
+    x = np.sin(2 * np.pi * 400 * np.arange(8192) / 20480.0)[None].astype(np.float32)  # 8 revolutions
+    batch = SignalBatch(x, fs=20480.0, meta=meta)
+    mod = _bench()
+    mod._check_windows("default", batch, mod.table_settings(4, 2))
+    with pytest.raises(ParameterError, match="set 'default'.*revs=8"):
+        mod._check_windows("default", batch, mod.table_settings(8, 2))
