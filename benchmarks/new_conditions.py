@@ -347,9 +347,14 @@ def main(argv=None):
             # the noise is added after the cached simulation: its level names the cached table
             noise = f"-snr{args.snr_db:g}" if name == "hard" and args.snr_db != HARD_SNR_DB else ""
             sets.append((name, f"{name}{'-quick' if args.quick else ''}{noise}", batch))
-    for label, name, batch in sets:
-        if not _table_path(name, batch, settings, cache).exists():
-            _check_windows(label, batch, settings)
+    from gearpipe._validation import ParameterError
+
+    try:
+        for label, name, batch in sets:
+            if not _table_path(name, batch, settings, cache).exists():
+                _check_windows(label, batch, settings)
+    except ParameterError as err:  # a clear line, not a traceback
+        raise SystemExit(f"new_conditions.py: {err}") from None
     frames = []
     for label, name, batch in sets:
         t0 = time.perf_counter()
