@@ -599,15 +599,13 @@ def _healthy_referenced(Xs, ys, Xr, yr, groups_real, healthy_reference, sim_refe
     if not np.any(ref_s & (ys == healthy_label)) or np.any(ys[ref_s] != healthy_label):
         raise ParameterError(f"The simulation's healthy reference must be rows of the healthy class {healthy_label!r} "
                              "(at least one).")
-    Xs_ref = Xs - Xs[ref_s].mean(axis=0)
-    Xr_ref = Xr - Xr[ref_r].mean(axis=0)
-    ys, Xs_ref = ys[keep_s], Xs_ref[keep_s]
     keep_r = ~ref_r
+    Xs_out, ys_out = (Xs - Xs[ref_s].mean(axis=0))[keep_s], ys[keep_s]
+    Xr_out, yr_out = (Xr - Xr[ref_r].mean(axis=0))[keep_r], yr[keep_r]
     groups = None if groups_real is None else np.asarray(groups_real)[keep_r]
-    ys_, yr_ = ys, yr[keep_r]
-    if len(np.unique(ys_)) < 2 or len(np.unique(yr_)) < 2:
+    if len(np.unique(ys_out)) < 2 or len(np.unique(yr_out)) < 2:
         raise ParameterError("After the reference rows are set aside, each side needs at least two classes.")
-    return Xs_ref, ys_, Xr_ref[keep_r], yr_, groups
+    return Xs_out, ys_out, Xr_out, yr_out, groups
 
 
 def classifier_gap(Xs: ArrayLike, ys: ArrayLike, Xr: ArrayLike, yr: ArrayLike, *, groups_real: ArrayLike | None = None,
