@@ -148,7 +148,7 @@ def order_spectra(batch: SignalBatch, *, samples_per_rev: int = 256, channel: in
 
 def _angle_domain(x, spr_in, samples_per_rev, n_revs=None):
     """Resample rows of ``x`` (n, n_samples) from ``spr_in[i]`` to ``samples_per_rev`` per revolution."""
-    from ..order import order_track
+    from ..order._resample import track_rows
 
     available = max_revs(x.shape[-1], spr_in)
     n_revs = available if n_revs is None else ensure_int("n_revs", n_revs, minimum=2)
@@ -159,12 +159,10 @@ def _angle_domain(x, spr_in, samples_per_rev, n_revs=None):
             f"{'at least 2' if available < 2 else n_revs} needed."
         )
     n_out = n_revs * samples_per_rev
-    xa = np.empty((x.shape[0], n_out))
-    for value in np.unique(spr_in):
-        rows = np.flatnonzero(spr_in == value)
-        resampled, _ = order_track(x[rows], None, samples_per_rev_in=float(value), samples_per_rev=samples_per_rev)
-        xa[rows] = resampled[:, :n_out]
-    return xa
+    # every row on its own grid, as order_track(x[i], None, samples_per_rev_in=spr_in[i]) (the splines solved at once)
+    angles = np.arange(x.shape[-1]) / np.asarray(spr_in, dtype=np.float64)[:, None]
+    tracked = track_rows(np.asarray(x, dtype=np.float64), angles, samples_per_rev)
+    return np.stack([xa[:n_out] for xa, _ in tracked])
 
 
 def max_revs(n_samples, spr_in):

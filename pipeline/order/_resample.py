@@ -1,13 +1,14 @@
 """Angle-domain resampling (computed order tracking)."""
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from collections.abc import Sequence
 
 import numpy as np
 from scipy import signal as sps
-from scipy.interpolate import make_interp_spline
+from scipy.interpolate import BSpline, make_interp_spline
 from numpy.typing import ArrayLike
 
 from .._validation import ParameterError, as_signal, check_fs, check_option, check_range, ensure_int
@@ -31,17 +32,40 @@ def _check_angle(angle, name="angle"):
         )
 
 
-def _interp_1d(x, u, kind):
-    """``x`` (n,) or (n, B) sampled at integers, evaluated at fractional indices ``u``."""
-    if kind == "linear":
-        if x.ndim == 1:
-            return np.interp(u, np.arange(x.shape[0]), x)
-        return np.stack([np.interp(u, np.arange(x.shape[0]), col) for col in x.T], axis=1)
-    spline = make_interp_spline(np.arange(x.shape[0], dtype=np.float64), x, k=3)
-    return spline(u)
+class _RowValues:
+    """Rows of ``x2d`` (B, n), sampled at integer indices, evaluated at fractional indices.
+
+    The cubic splines (interpolating, not-a-knot) of all rows are solved in
+    one call on first use: their coefficients are those of the rows solved
+    one at a time, to the last bit, at a fraction of the cost.
+    """
+
+    def __init__(self, x2d, kind):
+        self.x2d, self.kind, self._spline = x2d, kind, None
+
+    def at(self, rows, u):
+        """Values of ``rows`` (row indices) at the fractional indices ``u``, shape (len(rows), len(u))."""
+        rows = list(rows)
+        if self.kind == "linear":
+            idx = np.arange(self.x2d.shape[1], dtype=np.float64)
+            return np.stack([np.interp(u, idx, self.x2d[r]) for r in rows])
+        if self._spline is None:
+            self._spline = make_interp_spline(np.arange(self.x2d.shape[1], dtype=np.float64), self.x2d.T, k=3)
+        s = self._spline
+        if rows == list(range(self.x2d.shape[0])):
+            return s(u).T
+        return np.stack([BSpline.construct_fast(s.t, s.c[:, r], s.k)(u) for r in rows])
 
 
-def _resample_rows(x2d, angle2d, grid, spr, kind, antialias):
+@functools.lru_cache(maxsize=None)
+def _decimation_filter(q):
+    """The FIR of ``resample_poly(x, 1, q, window=('kaiser', 8.0))``, designed once per ``q`` (read-only)."""
+    h = sps.firwin(20 * q + 1, 1.0 / q, window=("kaiser", 8.0))
+    h.flags.writeable = False
+    return h
+
+
+def _resample_rows(x2d, angle2d, grid, spr, kind, antialias, values=None):
     """Resample rows of ``x2d`` (B, n) at angles ``grid`` (revolutions).
 
     ``angle2d`` is (B, n) or (1, n) (shared), strictly increasing. Where the
@@ -49,9 +73,11 @@ def _resample_rows(x2d, angle2d, grid, spr, kind, antialias):
     (undersampling), the row is first interpolated onto ``q * spr`` samples per
     revolution (no undersampling), low-passed in the order domain and decimated
     by ``q`` (polyphase FIR, zero delay), so the anti-alias cutoff follows the
-    speed.
+    speed. ``values(rows, u)`` evaluates rows at fractional sample indices
+    (by default :class:`_RowValues` of ``x2d``).
     """
     n_rows, n = x2d.shape
+    values = _RowValues(x2d, kind).at if values is None else values
     out = np.empty((n_rows, grid.size))
     idx = np.arange(n, dtype=np.float64)
     shared = angle2d.shape[0] == 1
@@ -63,8 +89,7 @@ def _resample_rows(x2d, angle2d, grid, spr, kind, antialias):
         q = math.ceil(spr_in_max / spr) if antialias else 1
         if q <= 1:
             u = np.interp(grid, ang, idx)
-            vals = _interp_1d(x2d[list(rows)].T, u, kind)
-            out[list(rows)] = np.atleast_2d(vals.T)
+            out[list(rows)] = values(rows, u)
             continue
         # fine grid: q points per output point, plus a margin for the decimation filter
         margin = 10 * q
@@ -72,11 +97,74 @@ def _resample_rows(x2d, angle2d, grid, spr, kind, antialias):
         fine = grid[0] + j / (q * spr)
         fine = np.clip(fine, ang[0], ang[-1])
         u = np.interp(fine, ang, idx)
-        vals = np.atleast_2d(_interp_1d(x2d[list(rows)].T, u, kind).T)  # (R, n_fine)
-        dec = sps.resample_poly(vals, 1, q, axis=-1, window=("kaiser", 8.0), padtype="line")
+        vals = values(rows, u)  # (R, n_fine)
+        # the filter resample_poly would design for window=('kaiser', 8.0), designed once
+        dec = sps.resample_poly(vals, 1, q, axis=-1, window=_decimation_filter(q), padtype="line")
         # resample_poly keeps sample 0 aligned: fine index margin + k*q -> dec index margin//q + k
         start = margin // q
         out[list(rows)] = dec[:, start : start + grid.size]
+    return out
+
+
+def _angle_grid(ang_rows, spr, whole_revs, stacklevel=3):
+    """The output angles (revolutions) of a batch of angle rows (B, n): the whole revolutions common to all."""
+    start = math.ceil(float(np.max(ang_rows[:, 0])) - 1e-9)
+    end = float(np.min(ang_rows[:, -1]))
+    span = end - start
+    if whole_revs:
+        n_revs = math.floor(span + 1e-9)
+        n_out = n_revs * spr
+    else:
+        n_out = math.floor(span * spr + 1e-9) + 1
+    if span < 1 or n_out < 2:
+        raise ParameterError(
+            f"The signal covers {span:.3g} whole revolution(s) from angle {start} rev (common "
+            "range of the batch); order tracking needs at least one. Use a longer record, or "
+            "check the speed/angle units (Hz and revolutions)."
+        )
+    per_row = ang_rows[:, -1] - ang_rows[:, 0]
+    lost = 1 - (n_out / spr) / per_row
+    if ang_rows.shape[0] > 1 and np.max(lost) > 0.05 + 1.0 / np.min(per_row) + 1.0 / spr:
+        warnings.warn(
+            f"The batch's angle ranges differ: cutting to the common {n_out / spr:.4g} revolutions "
+            f"drops up to {100 * np.max(lost):.0f} % of a signal ({np.max(per_row):.4g} revolutions "
+            "long). Track signals of different lengths separately to keep all of them.",
+            stacklevel=stacklevel,
+        )
+    return start + np.arange(n_out) / spr
+
+
+def track_rows(x2d: np.ndarray, angles: np.ndarray, samples_per_rev: int, *, interp: str = "cubic",
+               antialias: bool = True, whole_revs: bool = True) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Order-track every row on its own angle grid, as :func:`order_track` does one row at a time.
+
+    Row ``i`` gives what ``order_track(x2d[i], None, angle=angles[i], ...)``
+    gives, to the last bit; the rows' cubic splines are solved in one call
+    (the cost of order tracking a batch of signals at their own speeds).
+
+    Parameters
+    ----------
+    x2d : ndarray of shape (n_rows, n_times)
+        float64 signals, uniform in time.
+    angles : ndarray of shape (n_rows, n_times)
+        Input-shaft angle (revolutions) of every sample of every row,
+        strictly increasing (not checked here).
+    samples_per_rev, interp, antialias, whole_revs
+        As :func:`order_track`.
+
+    Returns
+    -------
+    list of (x_angle, angle)
+        Per row, the resampled signal and its angles, as :func:`order_track`.
+    """
+    values = _RowValues(x2d, interp)
+    out = []
+    for i in range(x2d.shape[0]):
+        ang = angles[i : i + 1]
+        grid = _angle_grid(ang, samples_per_rev, whole_revs)
+        xa = _resample_rows(x2d[i : i + 1], ang, grid, samples_per_rev, interp, antialias,
+                            values=lambda rows, u, i=i: values.at([i], u))[0]
+        out.append((xa, grid))
     return out
 
 
@@ -270,30 +358,8 @@ def order_track(
         ) from None
 
     ang_rows = ang.reshape(-1, n)
-    start = math.ceil(float(np.max(ang_rows[:, 0])) - 1e-9)
-    end = float(np.min(ang_rows[:, -1]))
-    span = end - start
-    if whole_revs:
-        n_revs = math.floor(span + 1e-9)
-        n_out = n_revs * spr
-    else:
-        n_out = math.floor(span * spr + 1e-9) + 1
-    if span < 1 or n_out < 2:
-        raise ParameterError(
-            f"The signal covers {span:.3g} whole revolution(s) from angle {start} rev (common "
-            "range of the batch); order tracking needs at least one. Use a longer record, or "
-            "check the speed/angle units (Hz and revolutions)."
-        )
-    per_row = ang_rows[:, -1] - ang_rows[:, 0]
-    lost = 1 - (n_out / spr) / per_row
-    if ang_rows.shape[0] > 1 and np.max(lost) > 0.05 + 1.0 / np.min(per_row) + 1.0 / spr:
-        warnings.warn(
-            f"The batch's angle ranges differ: cutting to the common {n_out / spr:.4g} revolutions "
-            f"drops up to {100 * np.max(lost):.0f} % of a signal ({np.max(per_row):.4g} revolutions "
-            "long). Track signals of different lengths separately to keep all of them.",
-            stacklevel=2,
-        )
-    grid = start + np.arange(n_out) / spr
+    grid = _angle_grid(ang_rows, spr, whole_revs)
+    n_out = grid.size
 
     x_b = np.broadcast_to(x, batch + (n,)).reshape(-1, n).astype(np.float64, copy=False)
     if ang_rows.shape[0] == 1:

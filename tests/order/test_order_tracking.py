@@ -159,6 +159,27 @@ def test_batched_per_signal_speed_and_tach(rng, t):
     np.testing.assert_allclose(batched_t[:, 200:-200], batched[:, 200:-200], atol=1e-3)
 
 
+@pytest.mark.parametrize("interp", ["cubic", "linear"])
+def test_track_rows_is_order_track_one_row_at_a_time(rng, t, interp):
+    # the rows' splines solved at once must change no bit of any row (the gap features rely on it)
+    from gearpipe.order._resample import track_rows
+
+    x = rng.standard_normal((3, t.size))
+    angles = np.stack([ramp_angle(t), 30.0 * t, 25.0 * t + 0.3])  # a run-up, two speeds, a late start
+    tracked = track_rows(x, angles, 128, interp=interp)
+    for i, (xa, ang) in enumerate(tracked):
+        single, ang1 = order_track(x[i], None, angle=angles[i], samples_per_rev=128, interp=interp)
+        np.testing.assert_array_equal(xa, single)
+        np.testing.assert_array_equal(ang, ang1)
+    assert [xa.size // 128 for xa, _ in tracked] == [49, 59, 49]  # each row keeps its own revolutions
+    # a batch with one angle per row over the same revolutions: each row as if tracked alone
+    same = np.stack([ramp_angle(t), 25.0 * t])
+    batched, _ = order_track(x[:2], None, angle=same, samples_per_rev=128, interp=interp)
+    for i in range(2):
+        single, _ = order_track(x[i], None, angle=same[i], samples_per_rev=128, interp=interp)
+        np.testing.assert_array_equal(batched[i], single)
+
+
 def test_dtype_kept_and_readonly_input(t):
     x = np.cos(2 * np.pi * Z1 * ramp_angle(t)).astype(np.float32)
     x.flags.writeable = False
