@@ -61,6 +61,7 @@ docs: $(DOCS_STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/simulate.py
 	$(BIN)/python benchmarks/features.py
+	$(BIN)/python benchmarks/order_track.py
 	$(BIN)/python benchmarks/gfd_baseline.py
 	$(BIN)/python benchmarks/gfd_cross_load.py
 	$(BIN)/python benchmarks/gfd_gap.py

@@ -64,6 +64,7 @@ SHRINK = {
     "benchmarks/simulate.py": "--n-signals 2 --n-samples 64 --n-ref 1 --model 1dof --grid-samples 256",
     "benchmarks/features.py": "--n 8 --n-times 256 --jobs 1 --n-parallel 8 --n-eemd 2 --repeats 1 --ceiling-seconds 0.02",
     "benchmarks/features_memory.py": "--windows 200 --window 64",
+    "benchmarks/order_track.py": "--n 4 --repeats 1",
     "benchmarks/one_recording_per_class.py": "--loads 0 --seeds 0",
 }
 #: Lines that are not run, with the reason.

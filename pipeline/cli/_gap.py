@@ -251,10 +251,11 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
         cases = gap_benchmark(sim, real_base, effects=effects, strengths=strengths, seeds=seeds,
                               measure=args.measure, budget=args.budget, n_boot=args.n_boot, progress=show,
                               n_jobs=args.jobs, client=client, candidates=candidates)
+        if args.out:  # written first: a failure while printing loses nothing
+            write_table(cases.assign(hidden_params=cases["hidden_params"].map(str)), args.out)
         print()
         print(format_benchmark(cases))
         if args.out:
-            write_table(cases.assign(hidden_params=cases["hidden_params"].map(str)), args.out)
             print(f"cases written to {args.out}")
     if controls:
         def show_control(row):
@@ -265,10 +266,11 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
         ctrl = control_benchmark(sizes=sizes, cases=controls, seeds=control_seeds, measure=args.measure,
                                  budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control,
                                  client=client, effects=candidates)
+        if out_controls:
+            write_table(ctrl, out_controls)
         print()
         print(format_controls(ctrl))
         if out_controls:
-            write_table(ctrl, out_controls)
             print(f"controls written to {out_controls}")
     if cases is not None and ctrl is not None:
         fn = summarise_controls(ctrl)

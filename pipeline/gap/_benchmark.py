@@ -668,9 +668,13 @@ def summarise_controls(controls):
                 "null_no_gap_rate": float(null["no_gap"].mean()) if len(null) else np.nan,
                 "passed": bool(k / n <= FALSE_NAMED_TARGET), "shown": bool(upper <= FALSE_NAMED_TARGET)}
 
+    columns = ["false_named_rate", "false_named", "n_cases", "false_named_upper", "null_no_gap_rate", "passed",
+               "shown"]
+    if controls.empty:  # in-model cases only: no rate to give
+        return pd.DataFrame(columns=columns)
     table = {int(n): rates(df) for n, df in controls.groupby("n_side")}
     table["all"] = rates(controls)
-    return pd.DataFrame(table).T
+    return pd.DataFrame(table).T[columns]
 
 
 def format_controls(controls):
@@ -678,7 +682,11 @@ def format_controls(controls):
     cols = ["case", "n_side", "seed", "status", "verdict", "pvalue_baseline", "auc_baseline", "best", "best_low"]
     cols += [c for c in ("best_refused", "correct", "expected_low", "expected_errors", "param_error", "ridge_error",
                          "unidentified") if c in controls.columns]
+    rates = summarise_controls(controls)
+    if rates.empty:
+        return "\n".join([controls[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"), "",
+                          "no control cases (in-model cases only): no false-named rate"])
     return "\n".join([controls[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"), "",
                       f"false-named rate per size (target <= {FALSE_NAMED_TARGET:g} at every size; "
                       "false_named_upper: its exact one-sided 95 % upper bound):",
-                      summarise_controls(controls).to_string(float_format=lambda v: f"{v:.3f}")])
+                      rates.to_string(float_format=lambda v: f"{v:.3f}")])

@@ -150,3 +150,20 @@ def test_false_named_rate_with_its_exact_upper_bound():
     assert stats.binom.cdf(1, 20, r["false_named_upper"]) == pytest.approx(0.05)
     assert r["false_named_rate"] == 0.05 and r["passed"] and not r["shown"]
     assert summarise_controls(rows(2, 2)).loc[36, "false_named_upper"] == 1.0
+
+
+def test_in_model_cases_alone_give_no_rate_and_print():
+    # a run of in-model cases only (they should name an effect) has no false-named rate to give, and says so
+    import pandas as pd
+
+    from gearpipe.gap._benchmark import format_controls, summarise_controls
+
+    ctrl = pd.DataFrame({"case": ["tip_relief"], "n_side": [36], "seed": [0], "status": ["explained"],
+                         "verdict": ["MeshTipRelief"], "pvalue_baseline": [0.005], "auc_baseline": [1.0],
+                         "best": ["MeshTipRelief"], "best_low": [0.99], "named": [True], "no_gap": [False],
+                         "expected": ["MeshTipRelief"]})
+    assert summarise_controls(ctrl).empty
+    text = format_controls(ctrl)
+    assert "tip_relief" in text and "no control cases (in-model cases only)" in text
+    mixed = pd.concat([ctrl, ctrl.assign(case="null", expected="", named=False, no_gap=True)], ignore_index=True)
+    assert summarise_controls(mixed).loc[36, "n_cases"] == 1
