@@ -44,15 +44,14 @@ class _RowValues:
         self.x2d, self.kind, self._spline = x2d, kind, None
 
     def at(self, rows, u):
-        """Values of ``rows`` (row indices) at the fractional indices ``u``, shape (len(rows), len(u))."""
-        rows = list(rows)
+        """Values of ``rows`` (row indices; ``range(B)``: all) at the fractional indices ``u``, (len(rows), len(u))."""
         if self.kind == "linear":
             idx = np.arange(self.x2d.shape[1], dtype=np.float64)
             return np.stack([np.interp(u, idx, self.x2d[r]) for r in rows])
         if self._spline is None:
             self._spline = make_interp_spline(np.arange(self.x2d.shape[1], dtype=np.float64), self.x2d.T, k=3)
         s = self._spline
-        if rows == list(range(self.x2d.shape[0])):
+        if isinstance(rows, range) and len(rows) == self.x2d.shape[0]:  # every row at the same points
             return s(u).T
         return np.stack([BSpline.construct_fast(s.t, s.c[:, r], s.k)(u) for r in rows])
 
