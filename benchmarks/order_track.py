@@ -14,6 +14,11 @@ one call, the decimation filter designed once per ratio). Both run in this
 process on the same signals; the script checks that every value is equal to
 the last bit, and prints the CPU time of each and their ratio (CPU time, not
 wall time: the machine may be shared).
+
+Second, the gap features track each signal and its envelope: the baseline
+is two ``track_rows`` calls (the signals, then the envelopes), against one
+call holding both, where each envelope row shares its signal's angles and
+so its spline evaluation and decimation.
 """
 from __future__ import annotations
 
@@ -48,6 +53,20 @@ def together(x, spr_in, samples_per_rev):
     return [xa for xa, _ in track_rows(x, angles, samples_per_rev)]
 
 
+def envelope_apart(x, spr_in, samples_per_rev):
+    from scipy.signal import hilbert
+
+    env = np.abs(hilbert(x, axis=-1))
+    return together(x, spr_in, samples_per_rev) + together(env, spr_in, samples_per_rev)
+
+
+def envelope_together(x, spr_in, samples_per_rev):
+    from scipy.signal import hilbert
+
+    env = np.abs(hilbert(x, axis=-1))
+    return together(np.concatenate([x, env]), np.concatenate([spr_in, spr_in]), samples_per_rev)
+
+
 def cpu(fn, *args, repeats):
     """Median CPU seconds of ``repeats`` calls, and the last result."""
     times = []
@@ -75,7 +94,15 @@ def main(argv=None):
     print(f"  track_rows (one spline solve):    {t_new * 1e3:8.1f} ms CPU")
     print(f"  ratio track_rows / baseline: {t_new / t_base:.3f} ({t_base / t_new:.2f}x faster); "
           f"values equal to the last bit: {equal}")
-    return 0 if equal else 1
+    t_apart, apart = cpu(envelope_apart, x, spr_in, args.samples_per_rev, repeats=args.repeats)
+    t_both, both = cpu(envelope_together, x, spr_in, args.samples_per_rev, repeats=args.repeats)
+    equal_env = all(np.array_equal(a, b) for a, b in zip(apart, both))
+    print("the signals and their envelopes (the gap features)")
+    print(f"  baseline, two track_rows calls:   {t_apart * 1e3:8.1f} ms CPU")
+    print(f"  one call holding both:            {t_both * 1e3:8.1f} ms CPU")
+    print(f"  ratio one call / baseline: {t_both / t_apart:.3f} ({t_apart / t_both:.2f}x faster); "
+          f"values equal to the last bit: {equal_env}")
+    return 0 if equal and equal_env else 1
 
 
 if __name__ == "__main__":

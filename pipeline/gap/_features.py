@@ -304,7 +304,14 @@ def gap_features(batch: SignalBatch, *, z1: float | None = None, n_harmonics: in
     top = 0.4 * ensure_int("samples_per_rev", samples_per_rev, minimum=16)
     bands = gap_bands(z1, n_harmonics=n_harmonics, sideband_orders=sideband_orders, width=width, top=top,
                       n_floor_bands=n_floor_bands)
-    amp, orders = order_spectra(batch, samples_per_rev=samples_per_rev, channel=channel, n_revs=n_revs)
+    from ..order import order_spectrum
+
+    x = _channel(batch, channel)
+    env = np.abs(sps.hilbert(x, axis=-1))
+    # the signal and its envelope tracked in one call: each envelope row shares its signal's grid
+    spr_in = np.asarray(input_samples_per_rev(batch), dtype=float)
+    both = _angle_domain(np.concatenate([x, env]), np.concatenate([spr_in, spr_in]), samples_per_rev, n_revs)
+    amp, orders = order_spectrum(both[: len(x)], samples_per_rev)
     power = relative_power(amp, orders, top)
     cols = {}
     for name, spec in bands.items():
@@ -318,8 +325,7 @@ def gap_features(batch: SignalBatch, *, z1: float | None = None, n_harmonics: in
         if "_sb" in name:  # sidebands relative to their mesh line: a modulation depth
             p = p / (10 ** (cols[name.split("_")[0]] / 10))
         cols[name] = 10 * np.log10(p)
-    cols.update(_envelope_features(batch, channel, samples_per_rev, z1, width, n_revs))
-    x = _channel(batch, channel)
+    cols.update(_envelope_features(both[len(x):], samples_per_rev, z1, width))
     rms = np.sqrt((x**2).mean(axis=-1)) + _TINY
     cols["kurtosis"] = stats.kurtosis(x, axis=-1, fisher=False)
     cols["crest_factor"] = np.abs(x).max(axis=-1) / rms
@@ -327,12 +333,10 @@ def gap_features(batch: SignalBatch, *, z1: float | None = None, n_harmonics: in
     return pd.DataFrame(cols, index=batch.meta.index)
 
 
-def _envelope_features(batch, channel, samples_per_rev, z1, width, n_revs):
+def _envelope_features(ea, samples_per_rev, z1, width):
+    """Envelope-order features of the tracked envelopes ``ea`` (n_signals, n_angles)."""
     from ..order import order_spectrum
 
-    x = _channel(batch, channel)
-    env = np.abs(sps.hilbert(x, axis=-1))
-    ea = _angle_domain(env, input_samples_per_rev(batch), samples_per_rev, n_revs)
     mean = ea.mean(axis=1) + _TINY
     amp, orders = order_spectrum(ea - mean[:, None], samples_per_rev)
     p = amp**2 / (mean[:, None] ** 2)

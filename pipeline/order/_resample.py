@@ -53,7 +53,8 @@ class _RowValues:
         s = self._spline
         if isinstance(rows, range) and len(rows) == self.x2d.shape[0]:  # every row at the same points
             return s(u).T
-        return np.stack([BSpline.construct_fast(s.t, s.c[:, r], s.k)(u) for r in rows])
+        # the B-spline basis at u is shared by the rows: evaluated once, each row's value is what it alone gives
+        return BSpline.construct_fast(s.t, s.c[:, list(rows)], s.k)(u).T
 
 
 @functools.lru_cache(maxsize=None)
@@ -138,8 +139,10 @@ def track_rows(x2d: np.ndarray, angles: np.ndarray, samples_per_rev: int, *, int
     """Order-track every row on its own angle grid, as :func:`order_track` does one row at a time.
 
     Row ``i`` gives what ``order_track(x2d[i], None, angle=angles[i], ...)``
-    gives, to the last bit; the rows' cubic splines are solved in one call
-    (the cost of order tracking a batch of signals at their own speeds).
+    gives, to the last bit; the rows' cubic splines are solved in one call,
+    and rows with identical angles (one constant speed) are evaluated and
+    decimated together (the cost of order tracking a batch of signals at
+    their own speeds).
 
     Parameters
     ----------
@@ -157,14 +160,24 @@ def track_rows(x2d: np.ndarray, angles: np.ndarray, samples_per_rev: int, *, int
         Per row, the resampled signal and its angles, as :func:`order_track`.
     """
     values = _RowValues(x2d, interp)
-    out = []
-    for i in range(x2d.shape[0]):
-        ang = angles[i : i + 1]
+    n_rows = x2d.shape[0]
+    out = [None] * n_rows
+    for group in _same_angle_rows(angles):
+        ang = angles[group[0] : group[0] + 1]
         grid = _angle_grid(ang, samples_per_rev, whole_revs)
-        xa = _resample_rows(x2d[i : i + 1], ang, grid, samples_per_rev, interp, antialias,
-                            values=lambda rows, u, i=i: values.at([i], u))[0]
-        out.append((xa, grid))
+        xa = _resample_rows(x2d[group], ang, grid, samples_per_rev, interp, antialias,
+                            values=lambda rows, u, g=group: values.at(range(n_rows) if len(g) == n_rows else g, u))
+        for j, i in enumerate(group):
+            out[i] = (xa[j], grid)
     return out
+
+
+def _same_angle_rows(angles):
+    """Row indices of ``angles`` (B, n) grouped by identical rows (signals at one constant speed share a grid)."""
+    groups: dict[bytes, list[int]] = {}
+    for i, row in enumerate(np.ascontiguousarray(angles)):
+        groups.setdefault(row.tobytes(), []).append(i)
+    return list(groups.values())
 
 
 @fill_doc

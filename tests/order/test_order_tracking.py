@@ -164,14 +164,17 @@ def test_track_rows_is_order_track_one_row_at_a_time(rng, t, interp):
     # the rows' splines solved at once must change no bit of any row (the gap features rely on it)
     from gearpipe.order._resample import track_rows
 
-    x = rng.standard_normal((3, t.size))
-    angles = np.stack([ramp_angle(t), 30.0 * t, 25.0 * t + 0.3])  # a run-up, two speeds, a late start
+    x = rng.standard_normal((5, t.size))
+    # a run-up, two speeds, a late start; rows 3 and 4 repeat the angles of rows 1 and 0 (tracked together)
+    angles = np.stack([ramp_angle(t), 30.0 * t, 25.0 * t + 0.3, 30.0 * t, ramp_angle(t)])
+    for rows in (range(5), [1, 3], [0, 4]):  # mixed angles; every row sharing one angle
+        tracked = track_rows(x[list(rows)], angles[list(rows)], 128, interp=interp)
+        for (xa, ang), i in zip(tracked, rows):
+            single, ang1 = order_track(x[i], None, angle=angles[i], samples_per_rev=128, interp=interp)
+            np.testing.assert_array_equal(xa, single)
+            np.testing.assert_array_equal(ang, ang1)
     tracked = track_rows(x, angles, 128, interp=interp)
-    for i, (xa, ang) in enumerate(tracked):
-        single, ang1 = order_track(x[i], None, angle=angles[i], samples_per_rev=128, interp=interp)
-        np.testing.assert_array_equal(xa, single)
-        np.testing.assert_array_equal(ang, ang1)
-    assert [xa.size // 128 for xa, _ in tracked] == [49, 59, 49]  # each row keeps its own revolutions
+    assert [xa.size // 128 for xa, _ in tracked] == [49, 59, 49, 59, 49]  # each row keeps its own revolutions
     # a batch with one angle per row over the same revolutions: each row as if tracked alone
     same = np.stack([ramp_angle(t), 25.0 * t])
     batched, _ = order_track(x[:2], None, angle=same, samples_per_rev=128, interp=interp)
