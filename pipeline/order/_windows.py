@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import ParameterError, check_option, ensure_int
-from ._resample import order_track
-from ._speed import angle_from_speed, angle_from_tach, estimate_speed, speed_from_tach
+from ._resample import track_rows
+from ._speed import _angle_from_tach, angle_from_speed, angle_from_tach, estimate_speed, speed_from_tach
 from ..io._dataset import SignalBatch
 
 __all__ = ["angle_windows"]
@@ -44,24 +44,28 @@ def _constant_spr(batch, i):
     )
 
 
-def _track_one(batch, i, source, samples_per_rev, mesh_order, speed_range):
-    """(x_angle of shape ([n_channels,] n_angles), speed in Hz at each angle sample or None)."""
+def _angle_of(batch, i, source, mesh_order, speed_range):
+    """Signal ``i``'s shaft angle (revolutions) at every sample, and its speed (Hz) at given angles.
+
+    The angle is the one :func:`order_track` would form from the same source.
+    """
     x = np.asarray(batch.signals[i], dtype=np.float64)
-    fs = batch.fs
+    n, fs = x.shape[-1], batch.fs
     if source in ("speed", "tach", "estimate") and fs is None:
         raise ParameterError(f"speed_source={source!r} needs the sampling rate, but the batch has fs=None.")
-    t = np.arange(x.shape[-1]) / fs if fs is not None else None
+    t = np.arange(n) / fs if fs is not None else None
     if source == "constant":
         spr_in = _constant_spr(batch, i)
-        xa, _ = order_track(x, None, samples_per_rev_in=spr_in, samples_per_rev=samples_per_rev)
+        if spr_in < 2:
+            raise ParameterError(f"'samples_per_rev_in' must be at least 2 samples per revolution, got {spr_in:g}.")
         nominal = float(fs / spr_in) if fs is not None else float(batch.meta["speed_hz"].iloc[i])
-        return xa, np.full(xa.shape[-1], nominal)
+        return np.arange(n) / spr_in, lambda grid: np.full(grid.size, nominal)
     if source == "tach":
         if batch.tach is None:
             raise ParameterError("speed_source='tach', but the batch has no tach times (tach.npz).")
         pulses = np.asarray(batch.tach[i], dtype=np.float64)
-        xa, ang = order_track(x, fs, tach=pulses, samples_per_rev=samples_per_rev)
-        return xa, np.interp(ang, angle_from_tach(pulses, t), speed_from_tach(pulses, t))
+        ang = _angle_from_tach(pulses, t, 1, "cubic", stacklevel=4)
+        return ang, lambda grid: np.interp(grid, angle_from_tach(pulses, t), speed_from_tach(pulses, t))
     if source == "speed":
         if batch.speed is None:
             raise ParameterError("speed_source='speed', but the batch has no speed profile (speed.npy).")
@@ -70,9 +74,35 @@ def _track_one(batch, i, source, samples_per_rev, mesh_order, speed_range):
         if mesh_order is None or speed_range is None:
             raise ParameterError("speed_source='estimate' needs mesh_order and speed_range (Hz).")
         speed = estimate_speed(x if x.ndim == 1 else x[0], fs, order=mesh_order, speed_range=speed_range)
-    xa, ang = order_track(x, fs, speed=speed, samples_per_rev=samples_per_rev)
+    ang = angle_from_speed(speed, fs)
     # the speed at every angle sample, read off the angle the tracking integrated
-    return xa, np.interp(ang, angle_from_speed(speed, fs), speed)
+    return ang, lambda grid: np.interp(grid, ang, speed)
+
+
+#: Signals order-tracked per call: their splines are solved together (bounds the memory of one call).
+_TRACK_CHUNK = 64
+
+
+def _track_all(batch, source, samples_per_rev, mesh_order, speed_range):
+    """Every signal on its own angle grid, as ``order_track`` one signal at a time (to the last bit).
+
+    Returns a list of (x_angle of shape ([n_channels,] n_angles), speed in Hz at each angle sample).
+    """
+    out = []
+    for lo in range(0, batch.n_signals, _TRACK_CHUNK):
+        idx = range(lo, min(lo + _TRACK_CHUNK, batch.n_signals))
+        parts = [_angle_of(batch, i, source, mesh_order, speed_range) for i in idx]
+        x = np.asarray(batch.signals[lo : idx.stop], dtype=np.float64)
+        n_ch = 1 if x.ndim == 2 else x.shape[1]
+        # every channel of a signal is a row at its signal's angle
+        rows = x.reshape(-1, x.shape[-1])
+        angles = np.repeat(np.stack([ang for ang, _ in parts]), n_ch, axis=0)
+        tracked = track_rows(rows, angles, samples_per_rev)
+        for j, (_, speed_at) in enumerate(parts):
+            grid = tracked[j * n_ch][1]
+            xa = np.stack([tracked[j * n_ch + c][0] for c in range(n_ch)]) if x.ndim == 3 else tracked[j][0]
+            out.append((xa, speed_at(grid)))
+    return out
 
 
 def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samples_per_rev: int = 256,
@@ -144,8 +174,7 @@ def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samp
     source = _source(batch, speed_source)
     edge_revs = ensure_int("edge_revs", edge_revs, minimum=0)
     tracked = []
-    for i in range(batch.n_signals):
-        xa, sp = _track_one(batch, i, source, samples_per_rev, mesh_order, speed_range)
+    for xa, sp in _track_all(batch, source, samples_per_rev, mesh_order, speed_range):
         n_whole = xa.shape[-1] // samples_per_rev
         a, b = edge_revs * samples_per_rev, max(n_whole - edge_revs, edge_revs) * samples_per_rev
         tracked.append((xa[..., a:b], sp[a:b]))

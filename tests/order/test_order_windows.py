@@ -67,3 +67,33 @@ def test_errors_name_the_problem():
         angle_windows(no_angle, 1, samples_per_rev=64)
     with pytest.raises(ParameterError, match="speed_source"):
         angle_windows(batch, 1, speed_source="laser")
+
+
+@pytest.mark.parametrize("source", ["speed", "tach", "constant"])
+def test_windows_are_order_track_of_each_signal(source, monkeypatch):
+    # the signals are tracked in batches (splines solved together): each window must be what order_track
+    # gives the signal alone, to the last bit, with several channels and chunks of the batch
+    import gearpipe.order._windows as windows
+
+    monkeypatch.setattr(windows, "_TRACK_CHUNK", 2)
+    rng = np.random.default_rng(3)
+    n = 8192
+    runs = [_runup(n, 10.0 + i, 30.0 - i) for i in range(3)]
+    x = np.stack([np.stack([xi, 0.5 * xi + 0.1 * rng.standard_normal(n)]) for xi, _ in runs])  # 2 channels
+    speed = np.stack([sp for _, sp in runs])
+    t = np.arange(n) / FS
+    ang = [np.concatenate([[0.0], np.cumsum((sp[1:] + sp[:-1]) / 2) / FS]) for sp in speed]
+    tach = [np.interp(np.arange(int(a[-1]) + 1), a, t) for a in ang]  # one pulse per revolution, from angle 0
+    batch = SignalBatch(x.astype(np.float32), fs=FS, meta=_meta(3, [20.0, 21.0, 22.0]), channels=["a", "b"],
+                        speed=speed.astype(np.float32), tach=tach)
+    w = angle_windows(batch, 2, samples_per_rev=64, speed_source=source, edge_revs=0)
+    for i in range(3):
+        xi = np.asarray(batch.signals[i], dtype=np.float64)
+        given = {"speed": dict(speed=np.asarray(batch.speed[i], dtype=np.float64)), "tach": dict(tach=tach[i]),
+                 "constant": dict(samples_per_rev_in=FS / (20.0 + i))}[source]
+        single = order_track(xi, None if source == "constant" else FS, samples_per_rev=64, **given)[0]
+        mine = w.signals[w.meta["parent_signal_id"].to_numpy() == f"s{i}"]
+        n_win = single.shape[-1] // 128
+        assert len(mine) == n_win
+        expected = single[:, : n_win * 128].reshape(2, n_win, 128).transpose(1, 0, 2).astype(np.float32)
+        np.testing.assert_array_equal(mine, expected)
