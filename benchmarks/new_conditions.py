@@ -153,8 +153,17 @@ def _check_windows(name, batch, settings):
     from gearpipe._validation import ParameterError
     from gearpipe.order import angle_windows
 
+    # the signal covering the fewest revolutions is the one a window must fit (tracking all would cost a set's)
+    n = batch.signals.shape[-1]
+    if batch.speed is not None and batch.fs is not None:
+        revs = np.asarray(batch.speed, dtype=float).sum(axis=-1) / batch.fs
+    elif "samples_per_rev" in batch.meta.columns:
+        revs = n / batch.meta["samples_per_rev"].to_numpy(dtype=float)
+    else:
+        revs = np.zeros(batch.n_signals)  # no cheap count: check them all
+    some = batch.subset([int(np.argmin(revs))]) if np.any(revs > 0) else batch
     try:
-        angle_windows(batch, settings["window_revs"], hop=settings.get("hop_revs"),
+        angle_windows(some, settings["window_revs"], hop=settings.get("hop_revs"),
                       samples_per_rev=settings["samples_per_rev"])
     except ParameterError as err:
         raise ParameterError(f"set {name!r}: {err} (--window-revs {settings['window_revs']}; longer simulated "

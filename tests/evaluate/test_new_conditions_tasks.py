@@ -147,3 +147,12 @@ def test_records_too_short_for_the_window_stop_with_the_set_named():
     mod._check_windows("default", batch, mod.table_settings(4, 2))
     with pytest.raises(ParameterError, match="set 'default'.*revs=8"):
         mod._check_windows("default", batch, mod.table_settings(8, 2))
+    # with speed profiles only the signal covering the fewest revolutions is tracked, and it is the one named
+    two = pd.concat([meta.assign(signal_id="fast", recording_id="fast", speed_hz=40.0), meta.assign(signal_id="slow")])
+    t = np.arange(8192) / 20480.0
+    x2 = np.stack([np.sin(2 * np.pi * 800 * t), np.sin(2 * np.pi * 400 * t)]).astype(np.float32)
+    speed = np.stack([np.full(t.size, 40.0), np.full(t.size, 20.0)]).astype(np.float32)
+    batch2 = SignalBatch(x2, fs=20480.0, meta=two.reset_index(drop=True), speed=speed)
+    mod._check_windows("default", batch2, mod.table_settings(4, 2))
+    with pytest.raises(ParameterError, match="set 'default'.*'slow' covers"):
+        mod._check_windows("default", batch2, mod.table_settings(8, 2))
