@@ -93,6 +93,11 @@ def _track_all(batch, source, samples_per_rev, mesh_order, speed_range):
         idx = range(lo, min(lo + _TRACK_CHUNK, batch.n_signals))
         parts = [_angle_of(batch, i, source, mesh_order, speed_range) for i in idx]
         x = np.asarray(batch.signals[lo : idx.stop], dtype=np.float64)
+        finite = np.isfinite(x).reshape(len(x), -1).all(axis=1)
+        if not finite.all():
+            bad = lo + int(np.flatnonzero(~finite)[0])
+            raise ParameterError(f"Signal {batch.meta['signal_id'].iloc[bad]!r} holds non-finite values (NaN or inf); "
+                                 "order tracking needs every sample. Drop or repair that record.")
         n_ch = 1 if x.ndim == 2 else x.shape[1]
         # every channel of a signal is a row at its signal's angle
         rows = x.reshape(-1, x.shape[-1])

@@ -67,6 +67,12 @@ def test_errors_name_the_problem():
         angle_windows(no_angle, 1, samples_per_rev=64)
     with pytest.raises(ParameterError, match="speed_source"):
         angle_windows(batch, 1, speed_source="laser")
+    holed = x.copy()
+    holed[100] = np.nan
+    two = SignalBatch(np.stack([x, holed]).astype(np.float32), fs=FS, meta=_meta(2, 15.0),
+                      speed=np.stack([speed, speed]).astype(np.float32))
+    with pytest.raises(ParameterError, match="'s1' holds non-finite values"):
+        angle_windows(two, 1, samples_per_rev=64)
 
 
 @pytest.mark.parametrize("source", ["speed", "tach", "constant"])
