@@ -105,6 +105,11 @@ def _channel(batch, channel):
         if not -n_ch <= channel < n_ch:
             raise ParameterError(f"'channel' must index one of the batch's {n_ch} channels, got {channel}.")
         x = x[:, channel]
+    finite = np.isfinite(x).all(axis=-1)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise ParameterError(f"Signal {batch.meta['signal_id'].iloc[bad]!r} holds non-finite values (NaN or inf); "
+                             "drop or repair that record before comparing the datasets.")
     return x - x.mean(axis=-1, keepdims=True)
 
 

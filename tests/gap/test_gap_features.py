@@ -87,3 +87,9 @@ def test_errors():
         gap_features(_batch(x[:1000]))
     with pytest.raises(ParameterError, match="above the highest"):
         gap_features(_batch(x), z1=40, samples_per_rev=256)
+    holed = np.stack([x, x])
+    holed[1, 500] = np.nan
+    with pytest.raises(ParameterError, match="'s1' holds non-finite values"):
+        gap_features(_batch(holed))
+    with pytest.raises(ParameterError, match="'s1' holds non-finite values"):
+        order_spectra(_batch(holed))
