@@ -186,8 +186,12 @@ class GapDiagnosis:
             tail += (f"; a fault classifier trained on the simulation scores {c['baseline']:.2f} balanced accuracy on "
                      f"the recording, {c['residual']:.2f} [{c['residual_low']:.2f}, {c['residual_high']:.2f}] trained "
                      f"with the effects (within the recording: {c['reference']:.2f}){shrink}")
-        resim = [e["resimulate"] for e in self.effects if e.get("resimulate")]
-        if resim:  # an in-model effect: the simulator, not a post-processing step, should change
+        # an in-model effect: the simulator, not a post-processing step, should change; a value the data
+        # cannot pin down (e.g. a relief amount far above the static deflection) is said to be so
+        resim = [e["resimulate"] + (f" ({', '.join(e['unidentified'])} not identified by the data)"
+                                    if e.get("unidentified") else "")
+                 for e in self.effects if e.get("resimulate")]
+        if resim:
             tail += "; re-simulate with " + " and ".join(resim)
         if self.status == "partly explained":
             return (f"partly explained by {self.verdict}: {share:.0%} of the gap, {1 - share:.0%} remains "

@@ -279,3 +279,14 @@ def test_ranking_has_one_table_per_quantity(report, diagnosis):
     assert f"| {named} | snr_db |" in params and ("| identified |" in params or "**not identified**" in params)
     assert _share(1.04, 0.9, 1.1) == "1.00 (flagged: 1.04 > 1, sampling noise) [0.90, 1.00]"
     assert _share(0.5) == "0.50" and _share(np.nan) == "–"
+
+
+def test_headline_says_which_resimulated_value_is_not_identified(diagnosis):
+    # a relief amount on the ridge far above the static deflection must not read as a measured value
+    effect = dict(diagnosis.effects[0], resimulate="a linear tip relief of 37.5 um over 2.59 mm",
+                  unidentified=["amount_um"])
+    d = dataclasses.replace(diagnosis, effects=[effect])
+    assert "re-simulate with a linear tip relief of 37.5 um over 2.59 mm (amount_um not identified by the data)" \
+        in d.headline
+    d = dataclasses.replace(diagnosis, effects=[dict(effect, unidentified=[])])
+    assert d.headline.endswith("re-simulate with a linear tip relief of 37.5 um over 2.59 mm")
