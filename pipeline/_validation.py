@@ -130,6 +130,14 @@ def check_fs(fs, *, name="fs", required=True):
     return check_range(name, fs, 0.0, None, low_inclusive=False, unit="Hz")
 
 
+def check_finite_rows(x, signal_ids, remedy):
+    """Raise a ParameterError naming the first signal (row of ``x``, any trailing axes) holding NaN or inf."""
+    finite = np.isfinite(x).reshape(len(x), -1).all(axis=1)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise ParameterError(f"Signal {signal_ids[bad]!r} holds non-finite values (NaN or inf); {remedy}")
+
+
 def as_signal(x, name="x", *, min_samples=2, dtype=None):
     """Return ``x`` as a floating ndarray of shape (..., n_times), all finite.
 

@@ -23,7 +23,7 @@ import pandas as pd
 from scipy import signal as sps
 from scipy import stats
 
-from .._validation import ParameterError, ensure_int, validate_type
+from .._validation import ParameterError, check_finite_rows, ensure_int, validate_type
 from ._measures import mesh_bands
 from ..io._dataset import SignalBatch
 
@@ -105,11 +105,7 @@ def _channel(batch, channel):
         if not -n_ch <= channel < n_ch:
             raise ParameterError(f"'channel' must index one of the batch's {n_ch} channels, got {channel}.")
         x = x[:, channel]
-    finite = np.isfinite(x).all(axis=-1)
-    if not finite.all():
-        bad = int(np.flatnonzero(~finite)[0])
-        raise ParameterError(f"Signal {batch.meta['signal_id'].iloc[bad]!r} holds non-finite values (NaN or inf); "
-                             "drop or repair that record before comparing the datasets.")
+    check_finite_rows(x, batch.meta["signal_id"].to_numpy(), "drop or repair that record before comparing the datasets.")
     return x - x.mean(axis=-1, keepdims=True)
 
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import ParameterError, check_option, ensure_int
+from .._validation import ParameterError, check_finite_rows, check_option, ensure_int
 from ._resample import track_rows
-from ._speed import _angle_from_tach, angle_from_speed, angle_from_tach, estimate_speed, speed_from_tach
+from ._speed import _angle_from_tach, angle_from_speed, estimate_speed, speed_from_tach
 from ..io._dataset import SignalBatch
 
 __all__ = ["angle_windows"]
@@ -49,8 +49,7 @@ def _angle_of(batch, i, source, mesh_order, speed_range):
 
     The angle is the one :func:`order_track` would form from the same source.
     """
-    x = np.asarray(batch.signals[i], dtype=np.float64)
-    n, fs = x.shape[-1], batch.fs
+    n, fs = batch.signals.shape[-1], batch.fs
     if source in ("speed", "tach", "estimate") and fs is None:
         raise ParameterError(f"speed_source={source!r} needs the sampling rate, but the batch has fs=None.")
     t = np.arange(n) / fs if fs is not None else None
@@ -64,8 +63,8 @@ def _angle_of(batch, i, source, mesh_order, speed_range):
         if batch.tach is None:
             raise ParameterError("speed_source='tach', but the batch has no tach times (tach.npz).")
         pulses = np.asarray(batch.tach[i], dtype=np.float64)
-        ang = _angle_from_tach(pulses, t, 1, "cubic", stacklevel=4)
-        return ang, lambda grid: np.interp(grid, angle_from_tach(pulses, t), speed_from_tach(pulses, t))
+        ang = _angle_from_tach(pulses, t, 1, "cubic", stacklevel=4)  # angle_from_tach's defaults
+        return ang, lambda grid: np.interp(grid, ang, speed_from_tach(pulses, t))
     if source == "speed":
         if batch.speed is None:
             raise ParameterError("speed_source='speed', but the batch has no speed profile (speed.npy).")
@@ -73,6 +72,7 @@ def _angle_of(batch, i, source, mesh_order, speed_range):
     else:
         if mesh_order is None or speed_range is None:
             raise ParameterError("speed_source='estimate' needs mesh_order and speed_range (Hz).")
+        x = np.asarray(batch.signals[i], dtype=np.float64)
         speed = estimate_speed(x if x.ndim == 1 else x[0], fs, order=mesh_order, speed_range=speed_range)
     ang = angle_from_speed(speed, fs)
     # the speed at every angle sample, read off the angle the tracking integrated
@@ -93,11 +93,8 @@ def _track_all(batch, source, samples_per_rev, mesh_order, speed_range):
         idx = range(lo, min(lo + _TRACK_CHUNK, batch.n_signals))
         parts = [_angle_of(batch, i, source, mesh_order, speed_range) for i in idx]
         x = np.asarray(batch.signals[lo : idx.stop], dtype=np.float64)
-        finite = np.isfinite(x).reshape(len(x), -1).all(axis=1)
-        if not finite.all():
-            bad = lo + int(np.flatnonzero(~finite)[0])
-            raise ParameterError(f"Signal {batch.meta['signal_id'].iloc[bad]!r} holds non-finite values (NaN or inf); "
-                                 "order tracking needs every sample. Drop or repair that record.")
+        check_finite_rows(x, batch.meta["signal_id"].to_numpy()[lo:], "order tracking needs every sample. "
+                          "Drop or repair that record.")
         n_ch = 1 if x.ndim == 2 else x.shape[1]
         # every channel of a signal is a row at its signal's angle
         rows = x.reshape(-1, x.shape[-1])
