@@ -33,6 +33,8 @@ tooth deflections - a new bidimensional analytical formula. J. Mech. Des.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -440,14 +442,12 @@ def mesh_tables(pair: GearPair, *, fault: RootCrack | Spall | ToothChip | None =
         zero = np.zeros(n)
         return _smooth(np.stack([k, zero, zero, zero]), transition, n_per_mesh)
     (ua, ja), (ub, jb) = _pair_slots(pair, theta)
-    step = 2 * np.pi / pair.z1
     # healthy curve on one contact interval, reused for every healthy tooth
-    local = np.arange(2 * n_per_mesh) * step / n_per_mesh
-    k_healthy = tooth_pair_stiffness(pair, local)
+    k_healthy = _pair_curve(pair, n_per_mesh, None)
     idx_a = np.arange(n) % n_per_mesh
     ka, kb = k_healthy[idx_a], k_healthy[idx_a + n_per_mesh]
     if fault is not None:
-        k_fault = tooth_pair_stiffness(pair, local, fault=fault)
+        k_fault = _pair_curve(pair, n_per_mesh, fault.check(pair))
         ka = np.where(ja == 0, k_fault[idx_a], ka)
         kb = np.where(jb == 0, k_fault[idx_a + n_per_mesh], kb)
     if relief is None:
@@ -458,6 +458,20 @@ def mesh_tables(pair: GearPair, *, fault: RootCrack | Spall | ToothChip | None =
         ea = np.where(ka > 0, relief.deviation(pair, s0 + rb1 * ua), 0.0)
         eb = np.where(kb > 0, relief.deviation(pair, s0 + rb1 * ub), 0.0)
     return _smooth(np.stack([ka, kb, ea, eb]), transition, n_per_mesh)
+
+
+@functools.lru_cache(maxsize=64)
+def _pair_curve(pair, n_per_mesh, fault):
+    """One tooth pair's stiffness over two mesh periods, read-only.
+
+    Cached because a re-simulation with another relief, load or damping needs
+    the same curve again (its potential-energy integrals were about 40 % of a
+    two-signal simulation); pair and fault are frozen dataclasses.
+    """
+    step = 2 * np.pi / pair.z1
+    k = tooth_pair_stiffness(pair, np.arange(2 * n_per_mesh) * step / n_per_mesh, fault=fault)
+    k.setflags(write=False)
+    return k
 
 
 def _smooth(tables, transition, n_per_mesh):

@@ -163,3 +163,25 @@ def test_bad_fault(pair):
         make_fault("crack", pair, 1.5)
     with pytest.raises(ParameterError, match="Allowed values are .*'crack'.*but got 'crak'.*Did you mean 'crack'"):
         make_fault("crak", pair, 0.5)
+
+
+def test_tables_of_a_faulty_pair_reuse_the_cached_curves_unchanged(pair):
+    # the tooth-pair curves are cached across tables (a re-simulation with another relief needs them again):
+    # the cached tables equal a direct evaluation, the second call is served from the cache, and the
+    # cached curve cannot be written through a table
+    from gearpipe.simulate import TipRelief, tooth_pair_stiffness
+    from gearpipe.simulate._mesh_stiffness import _pair_curve
+
+    crack = RootCrack(depth=0.5 * max_crack_depth(pair))
+    relief = TipRelief(amount=5e-6, length=1e-3)
+    first = mesh_tables(pair, fault=crack, relief=relief, n_per_mesh=64)
+    hits = _pair_curve.cache_info().hits
+    second = mesh_tables(pair, fault=crack, relief=TipRelief(amount=8e-6, length=1e-3), n_per_mesh=64)
+    assert _pair_curve.cache_info().hits == hits + 2  # the healthy and the cracked curve
+    local = np.arange(128) * (2 * np.pi / pair.z1) / 64
+    np.testing.assert_array_equal(first[0][:64], tooth_pair_stiffness(pair, local, fault=crack)[:64])
+    np.testing.assert_array_equal(first[0][64:128], tooth_pair_stiffness(pair, local)[:64])
+    np.testing.assert_array_equal(first[:2], second[:2])  # the relief changes e, not the stiffness rows
+    assert not np.array_equal(first[2:], second[2:])
+    with pytest.raises(ValueError, match="read-only"):
+        _pair_curve(pair, 64, None)[0] = 0.0
