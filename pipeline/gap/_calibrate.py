@@ -438,6 +438,8 @@ def _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure, budget, params, 
                 starts += list(qmc.LatinHypercube(d, seed=rng).random(n_init - 1))
             for u in starts:
                 evaluate(u)
+        else:  # a resumed search evaluates the start it is given (the effect's values), if new
+            evaluate(start)
         if searched:
             limit[0] = budget - n_local
             _emulator_search(evaluate, cache, space, Xr, rng)
@@ -1003,6 +1005,7 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         cal, _, Xs1, _, _, _ = _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure,
                                           (1 + _REFINE_BUDGETS) * budget, fitted, rng, resume=state)
         fit[1:3] = [cal, Xs1]
+    _second_look(fits, sim_batch, real_batch, Xr, Xs0, feature_fn, measure, budget, min_shrinkage, progress)
     for effect, cal, Xs1, score_seed, rng, _, _ in fits:
 
         shrink = _shrinkage(cal.score_before, cal.score_after)
@@ -1040,6 +1043,34 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         )
     table = pd.DataFrame(rows).sort_values("shrinkage", ascending=False, na_position="last", kind="stable")
     return table.reset_index(drop=True)
+
+
+def _second_look(fits, sim_batch, real_batch, Xr, Xs0, feature_fn, measure, budget, min_shrinkage, progress):
+    """One more budget for the leading candidate from its own scan, where it has one (``scan_start``).
+
+    Only a candidate that leads the ranking after the refinement and already
+    removes ``min_shrinkage`` of the gap (one the verdict may rest on) is
+    scanned: the scan (:func:`~gearpipe.gap._relief_scan.relief_scan` for a
+    tip relief) costs hundreds of re-simulations, and so no other diagnosis
+    pays for it or changes.  The search resumes from every earlier evaluation
+    with the scan's point as its next start; ``fits`` is updated in place.
+    """
+    if real_batch is None or not fits:
+        return
+    lead = max(fits, key=lambda f: _shrinkage(f[1].score_before, f[1].score_after))
+    effect, cal, _, _, rng, state, fitted = lead
+    scan = getattr(effect, "scan_start", None)
+    if scan is None or not _shrinkage(cal.score_before, cal.score_after) >= min_shrinkage:
+        return
+    start = scan(sim_batch, real_batch)
+    if not start:
+        return
+    cal, _, Xs1, _, _, _ = _calibrate(clone(effect).set_params(**start), sim_batch, Xr, Xs0, feature_fn, measure,
+                                      cal.n_evals + budget, fitted, rng, resume=state)
+    lead[1:3] = [cal, Xs1]
+    if progress is not None:
+        progress(f"scanned {cal.effect_name} from {start}: removes {_shrinkage(cal.score_before, cal.score_after):.2f} "
+                 "of the gap")
 
 
 def diagnose_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: SignalBatch, real_features: ArrayLike,

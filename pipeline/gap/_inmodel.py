@@ -339,6 +339,29 @@ class MeshTipRelief(InModelEffect):
                      f" mm at the static mesh deflection delta = {delta * 1e6:.2f} um")
         return text
 
+    def scan_start(self, sim_batch: SignalBatch, real_batch: SignalBatch) -> dict[str, Any]:
+        """Where a second search starts when the relief leads a ranking: a scan of the mesh lines.
+
+        :func:`~gearpipe.gap._relief_scan.relief_scan` (about 800
+        re-simulated pairs of signals); the ranking calls it only for a
+        leading relief (see :func:`~gearpipe.gap.rank_effects`).
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The plain simulation (``info['generator']``).
+        real_batch : SignalBatch
+            The recording.
+
+        Returns
+        -------
+        dict
+            ``amount_um`` and ``length_fraction``, or ``{}`` (nothing to scan).
+        """
+        from ._relief_scan import relief_scan
+
+        return relief_scan(self, sim_batch, real_batch)
+
     # amounts tried on each side of the fit along the ridge, and the span of lengths searched around the ridge's
     _RIDGE_FACTORS = (0.5, 2.0)
     _RIDGE_SPAN = 0.15

@@ -246,3 +246,39 @@ def test_final_point_prefers_the_near_best_fit_without_a_mean_shift():
     np.testing.assert_array_equal(_final_point(cache, Xr, score_before=0.1), u_shift)
     # no gap to speak of: the smallest score
     np.testing.assert_array_equal(_final_point(cache, Xr, score_before=-1.0), u_shift)
+
+
+class _ScannedNoise(AdditiveNoise):
+    """AdditiveNoise with a scan that points at the hidden SNR, counting its calls."""
+
+    calls = []
+
+    def scan_start(self, sim_batch, real_batch):
+        type(self).calls.append(real_batch.n_signals)
+        return {"snr_db": 10.0}
+
+
+def test_a_leading_candidate_with_a_scan_resumes_its_search_from_it(sim):
+    # a starved search (2 evaluations a budget) ends far from the hidden 10 dB; the leader's scan puts it there
+    real_batch = AdditiveNoise(snr_db=10.0).apply(sim, random_state=1)
+    real = cheap_features(real_batch)
+    kw = dict(feature_fn=cheap_features, budget=2, n_boot=20, refine=1, real_batch=real_batch, random_state=0)
+    _ScannedNoise.calls = []
+    scanned = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, **kw).set_index("effect")
+    plain = rank_effects([AdditiveNoise(), MainsInterference()], sim, real, **kw).set_index("effect")
+    assert _ScannedNoise.calls == [sim.n_signals]
+    assert scanned.loc["_ScannedNoise", "n_evals"] == plain.loc["AdditiveNoise", "n_evals"] + 2
+    assert scanned.loc["_ScannedNoise", "params"]["snr_db"] == pytest.approx(10.0, abs=0.3)
+    assert abs(plain.loc["AdditiveNoise", "params"]["snr_db"] - 10.0) > 0.3
+    assert scanned.loc["MainsInterference", "params"] == plain.loc["MainsInterference", "params"]
+
+
+def test_no_scan_for_a_candidate_that_does_not_lead_or_removes_too_little(sim):
+    real_batch = MainsInterference(amplitude=0.5, n_harmonics=3).apply(sim, random_state=1)
+    real = cheap_features(real_batch)
+    kw = dict(feature_fn=cheap_features, budget=4, n_boot=20, refine=1, real_batch=real_batch, random_state=0)
+    _ScannedNoise.calls = []
+    ranked = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, **kw)
+    assert ranked["effect"].iloc[0] == "MainsInterference" and _ScannedNoise.calls == []
+    alone = rank_effects([_ScannedNoise()], sim, real, **kw)  # leads, but noise makes no lines
+    assert alone["shrinkage"].iloc[0] < 0.5 and _ScannedNoise.calls == []

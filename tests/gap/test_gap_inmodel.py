@@ -225,3 +225,31 @@ def test_identification_check_follows_a_ridge(tiny):
         Xr = feats(truth.apply(batch))
         before, after = _score(feats(batch), Xr, "mmd", 0), _score(feats(truth.apply(batch)), Xr, "mmd", 0)
         assert unidentified_params(truth, batch, Xr, feats, "mmd", 0, 0, before, after) == marked
+
+
+def test_relief_scan_finds_a_relief_about_the_static_deflection(small_batches, monkeypatch):
+    """The mesh-line scan that starts a leading relief's second search, on a reduced grid around the truth.
+
+    2 um over 3 mm (the static deflection is 1.39 um): 10 % off in either already leaves most of the gap.
+    """
+    import dataclasses
+
+    from gearpipe.gap import _relief_scan
+
+    monkeypatch.setattr(_relief_scan, "_COARSE_AMOUNTS", (1.0, 2.3, 5.0))
+    monkeypatch.setattr(_relief_scan, "_COARSE_FRACTIONS", (0.35, 0.45, 0.55))
+    monkeypatch.setattr(_relief_scan, "_FINE_AMOUNTS", 7)
+    monkeypatch.setattr(_relief_scan, "_FINE_LENGTHS", 8)
+    monkeypatch.setattr(_relief_scan, "_POLISH_STARTS", 1)
+    sim, _ = small_batches  # 6 signals per class a side: the recording's group means hold little scatter
+    cfg = default_config()
+    cfg.update(SMALL_GRID)
+    real = generate_batch(dict(cfg, seed=1, relief={"amount": 2e-6, "length": 3e-3}), progress=False)
+    start = MeshTipRelief().scan_start(sim, real)
+    half = 0.5 * 14.481851650943584e-3
+    assert start["amount_um"] == pytest.approx(2.0, rel=0.1)
+    assert start["length_fraction"] * half == pytest.approx(3e-3, rel=0.05)
+    # nothing to scan: a batch without the simulator's configuration, or one whose relief varies by class
+    assert MeshTipRelief().scan_start(dataclasses.replace(sim, info={}), real) == {}
+    by_class = dataclasses.replace(sim, info=dict(sim.info, generator=dict(sim.info["generator"], corrections=[{}])))
+    assert MeshTipRelief().scan_start(by_class, real) == {}
