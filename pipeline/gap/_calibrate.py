@@ -59,6 +59,21 @@ a :class:`~gearpipe.gap.BearingTone`, read off the recording's envelope
 spectrum within about 0.1 %, where a search over the box ended 2-150 % off and
 left 0.13-0.70 of the gap).
 
+A second look
+-------------
+A candidate with a ``scan_start`` (:class:`~gearpipe.gap.MeshTipRelief`) that
+leads the ranking after the refinement and removes at least
+``min_shrinkage`` of the gap gets one more budget: its search resumes from
+every earlier evaluation, with its scan's point as the next start
+(:func:`~gearpipe.gap._relief_scan.relief_scan`: the mesh lines of one
+re-simulated signal per (condition, class) group, at most four, matched over
+a coarse and a fine grid; about two minutes).  A relief about the static
+deflection (2 um over 3 mm) has a basin a few hundredths of the box wide
+among neighbouring valleys, where the emulator ended on every seed tried;
+the scan's point lay within 3 % of both values on seeds 0 and 1 (36 signals
+a side).  Only the leader is scanned, so no other ranking pays for it or
+changes.
+
 Which parameters are fitted
 ---------------------------
 Every parameter in the effect's ``bounds`` by default, integers and
@@ -905,7 +920,9 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         effect's :meth:`~gearpipe.gap.Effect.guess` from it starts the
         search (values in ``bounds``) or is fixed on the effect (e.g. the
         per-tooth error pattern that :class:`ToothProfileErrors` measures
-        by demodulation: a random gear is another gear than the recording's).
+        by demodulation: a random gear is another gear than the recording's),
+        and a leading candidate's ``scan_start`` gives its search a second
+        look (see the module docstring).
     min_auc_shrinkage : float, default=0.5
         The domain AUC must agree (:func:`auc_agrees`): the effect removes at
         least this share of the AUC's excess over 0.5, or leaves a simulation

@@ -343,20 +343,9 @@ class MeshTipRelief(InModelEffect):
         """Where a second search starts when the relief leads a ranking: a scan of the mesh lines.
 
         :func:`~gearpipe.gap._relief_scan.relief_scan` (about 800
-        re-simulated pairs of signals); the ranking calls it only for a
-        leading relief (see :func:`~gearpipe.gap.rank_effects`).
-
-        Parameters
-        ----------
-        sim_batch : SignalBatch
-            The plain simulation (``info['generator']``).
-        real_batch : SignalBatch
-            The recording.
-
-        Returns
-        -------
-        dict
-            ``amount_um`` and ``length_fraction``, or ``{}`` (nothing to scan).
+        re-simulated pairs of signals; parameters and return value as
+        there); the ranking calls it only for a leading relief (see
+        :func:`~gearpipe.gap.rank_effects`).
         """
         from ._relief_scan import relief_scan
 
