@@ -16,6 +16,13 @@ whether the signals are identical, and whether the parallel run is under
     .venv/bin/python benchmarks/simulate.py [--n-signals 64] [--n-samples 512] [--n-ref 4]
     .venv/bin/python benchmarks/simulate.py --family [--n-signals 32]   # signals/s of every model
     .venv/bin/python benchmarks/simulate.py --skip-reference --jobs 2
+    .venv/bin/python benchmarks/simulate.py --resimulate   # re-simulations with the stiffness cache vs without
+
+``--resimulate`` times what an in-model calibration does, a batch re-simulated
+with one tip relief after another (the gap benchmark's 1-DOF grid, 2 and 16
+signals, 12 reliefs): with the tooth-pair stiffness cache
+(``_pair_curve``) against the baseline of the same calls with the cache
+cleared before each, in the same run, and checks the signals are identical.
 """
 from __future__ import annotations
 
@@ -79,6 +86,35 @@ def model_family(n_signals, n_samples, fs=20480.0, repeat=3):
               f"{rate:10.2f} {rate / base:8.2f}")
 
 
+def resimulations(n_reliefs=12):
+    """Re-simulating a batch with one relief after another: the stiffness cache against none, same run."""
+    from gearpipe.gap import MeshTipRelief
+    from gearpipe.gap._benchmark import BENCHMARK_CONFIG
+    from gearpipe.simulate import default_config, generate_batch
+    from gearpipe.simulate._mesh_stiffness import _pair_curve
+
+    cfg = default_config()
+    cfg.update(BENCHMARK_CONFIG, repetitions=8)
+    batch = generate_batch(cfg, progress=False)
+    amounts = np.geomspace(1.0, 30.0, n_reliefs)
+    print(f"re-simulation with {n_reliefs} tip reliefs in turn (1-DOF, {cfg['n_samples']} samples, "
+          f"{os.cpu_count()} CPU(s))")
+    print(f"  {'signals':>8s} {'cached s':>9s} {'uncached s':>11s} {'ratio':>6s}  identical")
+    for n in (2, 16):
+        rows = batch.subset(np.linspace(0, batch.n_signals - 1, n).round().astype(int))
+        MeshTipRelief(amount_um=5.0).apply(rows)  # compile and warm the cache
+        times, outs = {}, {}
+        for mode in ("uncached", "cached"):
+            t0, out = time.perf_counter(), []
+            for a in amounts:
+                if mode == "uncached":
+                    _pair_curve.cache_clear()
+                out.append(MeshTipRelief(amount_um=float(a), length_fraction=0.4).apply(rows).signals)
+            times[mode], outs[mode] = time.perf_counter() - t0, np.stack(out)
+        same = np.array_equal(outs["cached"], outs["uncached"])
+        print(f"  {n:8d} {times['cached']:9.2f} {times['uncached']:11.2f} {times['cached'] / times['uncached']:6.3f}  {same}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n-signals", type=int, default=64)
@@ -86,6 +122,7 @@ def main():
     ap.add_argument("--n-ref", type=int, default=4)
     ap.add_argument("--model", default="6dof", choices=MODELS)
     ap.add_argument("--family", action="store_true", help="signals/s of every model instead")
+    ap.add_argument("--resimulate", action="store_true", help="re-simulations with the stiffness cache vs without")
     ap.add_argument("--skip-reference", action="store_true", help="skip part 1 (batched RK4 vs solve_ivp)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes of part 2 (default: 2)")
     ap.add_argument("--grid-samples", type=int, default=None,
@@ -93,6 +130,9 @@ def main():
     args = ap.parse_args()
     if args.family:
         model_family(args.n_signals, args.n_samples)
+        return
+    if args.resimulate:
+        resimulations()
         return
     if not args.skip_reference:
         integrator_vs_reference(args)

@@ -465,8 +465,9 @@ def _pair_curve(pair, n_per_mesh, fault):
     """One tooth pair's stiffness over two mesh periods, read-only.
 
     Cached because a re-simulation with another relief, load or damping needs
-    the same curve again (its potential-energy integrals were about 40 % of a
-    two-signal simulation); pair and fault are frozen dataclasses.
+    the same curve again: a two-signal re-simulation takes 0.77 of the time
+    with the cache (``benchmarks/simulate.py --resimulate``).  Pair and fault
+    are frozen dataclasses.
     """
     step = 2 * np.pi / pair.z1
     k = tooth_pair_stiffness(pair, np.arange(2 * n_per_mesh) * step / n_per_mesh, fault=fault)
