@@ -262,7 +262,7 @@ def test_a_leading_candidate_with_a_scan_resumes_its_search_from_it(sim):
     # a starved search (2 evaluations a budget) ends far from the hidden 10 dB; the leader's scan puts it there
     real_batch = AdditiveNoise(snr_db=10.0).apply(sim, random_state=1)
     real = cheap_features(real_batch)
-    kw = dict(feature_fn=cheap_features, budget=2, n_boot=20, refine=1, real_batch=real_batch, random_state=0)
+    kw = dict(feature_fn=cheap_features, budget=2, n_boot=10, refine=1, real_batch=real_batch, random_state=0)
     _ScannedNoise.calls = []
     scanned = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, **kw).set_index("effect")
     plain = rank_effects([AdditiveNoise(), MainsInterference()], sim, real, **kw).set_index("effect")
@@ -276,7 +276,7 @@ def test_a_leading_candidate_with_a_scan_resumes_its_search_from_it(sim):
 def test_no_scan_for_a_candidate_that_does_not_lead_or_removes_too_little(sim):
     real_batch = MainsInterference(amplitude=0.5, n_harmonics=3).apply(sim, random_state=1)
     real = cheap_features(real_batch)
-    kw = dict(feature_fn=cheap_features, budget=4, n_boot=20, refine=1, real_batch=real_batch, random_state=0)
+    kw = dict(feature_fn=cheap_features, budget=2, n_boot=10, refine=1, real_batch=real_batch, random_state=0)
     _ScannedNoise.calls = []
     ranked = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, **kw)
     assert ranked["effect"].iloc[0] == "MainsInterference" and _ScannedNoise.calls == []

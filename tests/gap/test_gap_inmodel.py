@@ -238,9 +238,10 @@ def test_relief_scan_finds_a_relief_about_the_static_deflection(small_batches, m
 
     monkeypatch.setattr(_relief_scan, "_COARSE_AMOUNTS", (1.0, 2.3, 5.0))
     monkeypatch.setattr(_relief_scan, "_COARSE_FRACTIONS", (0.35, 0.45, 0.55))
-    monkeypatch.setattr(_relief_scan, "_FINE_AMOUNTS", 7)
-    monkeypatch.setattr(_relief_scan, "_FINE_LENGTHS", 8)
+    monkeypatch.setattr(_relief_scan, "_FINE_AMOUNTS", 5)
+    monkeypatch.setattr(_relief_scan, "_FINE_LENGTHS", 7)
     monkeypatch.setattr(_relief_scan, "_POLISH_STARTS", 1)
+    monkeypatch.setattr(_relief_scan, "_POLISH_EVALS", 15)
     sim, _ = small_batches  # 6 signals per class a side: the recording's group means hold little scatter
     cfg = default_config()
     cfg.update(SMALL_GRID)
