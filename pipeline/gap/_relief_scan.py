@@ -2,8 +2,8 @@
 
 A tip relief acts on every tooth alike, so it moves the levels of the mesh
 harmonics and no sideband.  Its basin in the gap measure is narrow (a relief
-of 2 um over 3 mm, about the static mesh deflection, 36 signals a side: 10 %
-off in the amount or in the length already leaves most of the gap) and the
+of 2 um over 3 mm, about the static mesh deflection, 36 signals a side: a
+tenth off in the amount or the length leaves a fifth to a half of the gap) and the
 gap has other valleys about a base pitch over the highest harmonics apart in
 the length (a relief's harmonic content has sinc lobes in its length), so
 the emulator, which resolves about a hundredth of the box, ends in one of
