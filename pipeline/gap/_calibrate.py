@@ -1086,8 +1086,9 @@ def _second_look(fits, sim_batch, real_batch, Xr, Xs0, feature_fn, measure, budg
                                       cal.n_evals + budget, fitted, rng, resume=state)
     lead[1:3] = [cal, Xs1]
     if progress is not None:
-        progress(f"scanned {cal.effect_name} from {start}: removes {_shrinkage(cal.score_before, cal.score_after):.2f} "
-                 "of the gap")
+        at = ", ".join(f"{k}={v:.3g}" for k, v in start.items())
+        progress(f"second look at {cal.effect_name} from its scan ({at}): removes "
+                 f"{_shrinkage(cal.score_before, cal.score_after):.2f} of the gap")
 
 
 def diagnose_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: SignalBatch, real_features: ArrayLike,

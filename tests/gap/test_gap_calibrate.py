@@ -264,7 +264,10 @@ def test_a_leading_candidate_with_a_scan_resumes_its_search_from_it(sim):
     real = cheap_features(real_batch)
     kw = dict(feature_fn=cheap_features, budget=2, n_boot=10, refine=1, real_batch=real_batch, random_state=0)
     _ScannedNoise.calls = []
-    scanned = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, **kw).set_index("effect")
+    lines = []
+    scanned = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, progress=lines.append,
+                           **kw).set_index("effect")
+    assert lines[-1].startswith("second look at _ScannedNoise from its scan (snr_db=10): removes")
     plain = rank_effects([AdditiveNoise(), MainsInterference()], sim, real, **kw).set_index("effect")
     assert _ScannedNoise.calls == [sim.n_signals]
     assert scanned.loc["_ScannedNoise", "n_evals"] == plain.loc["AdditiveNoise", "n_evals"] + 2
