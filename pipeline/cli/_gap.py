@@ -63,6 +63,10 @@ def add_diagnose(gap_subparsers):
     p.add_argument("--harmonics", default=3, type=_harmonics,
                    help="mesh harmonics with features of their own: a number, or 'usable' for every one up to the "
                         "usable order (default: 3; the band localisation covers every usable one either way)")
+    p.add_argument("--second-look", choices=("leader", "all", "none"), default="leader",
+                   help="which tip relief gets one more search from a scan of its mesh lines: the leading one, if "
+                        "it removes half of the gap (default), every one whatever its rank (about two minutes "
+                        "more), or none")
     p.add_argument("--title", help="first heading of report.md")
     p.add_argument("--overwrite", action="store_true", help="replace an existing report folder")
     p.add_argument("--no-tracking", action="store_true", help="do not log to MLflow")
@@ -112,7 +116,7 @@ def run_diagnose(args):
 
     diagnosis = diagnose_gap(sim, real, effects=effects, measure=args.measure, budget=args.budget,
                              n_boot=args.n_boot, label=args.label, condition=args.condition, progress=show,
-                             n_harmonics=args.harmonics,
+                             n_harmonics=args.harmonics, second_look=args.second_look,
                              random_state=args.seed)
     seconds = time.perf_counter() - t0
     out = write_report(diagnosis, args.out, overwrite=args.overwrite, title=args.title)

@@ -884,7 +884,7 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
                  feature_fn: Callable[..., Any], measure: str = "mmd", budget: int = 30, n_boot: int = 100,
                  min_shrinkage: float = 0.5, alpha: float = 0.05, refine: int = 3,
                  real_batch: SignalBatch | None = None, min_auc_shrinkage: float = 0.5,
-                 progress: Callable[..., Any] | None = None,
+                 progress: Callable[..., Any] | None = None, second_look: str = "leader",
                  random_state: int | np.random.Generator | None = 0) -> pd.DataFrame:
     """Calibrate every candidate effect and rank them by how much of the gap they remove.
 
@@ -929,6 +929,13 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         the classifier cannot tell from the recording.
     progress : callable, optional
         Called with a line of text after every calibrated candidate.
+    second_look : {'leader', 'all', 'none'}, default='leader'
+        Which candidates with a ``scan_start`` get one more budget from their
+        scan (module docstring, "A second look"): the one leading after the
+        refinement if it removes ``min_shrinkage`` of the gap (the default,
+        the setting every benchmark count was measured with), every one
+        whatever its rank (about two minutes each: for a recording suspected
+        of a relief whose first fit did not lead), or none.
     random_state : None, int or numpy.random.Generator, default=0
         Seed; every effect gets its own child seed, so adding a candidate does
         not change the others' first calibration.
@@ -986,6 +993,7 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         raise ParameterError(f"'effects' lists {dup} more than once; give each effect class once.")
     n_boot = ensure_int("n_boot", n_boot, minimum=1)
     refine = ensure_int("refine", refine, minimum=0)
+    check_option("second_look", second_look, ("leader", "all", "none"))
     min_shrinkage = check_range("min_shrinkage", min_shrinkage, 0.0, 1.0, high_inclusive=False)
     feature_names = list(map(str, real_features.columns)) if isinstance(real_features, pd.DataFrame) else None
     Xr, Xs0, budget = _check_common(sim_batch, real_features, feature_fn, measure, budget, random_state)
@@ -1022,7 +1030,8 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         cal, _, Xs1, _, _, _ = _calibrate(effect, sim_batch, Xr, Xs0, feature_fn, measure,
                                           (1 + _REFINE_BUDGETS) * budget, fitted, rng, resume=state)
         fit[1:3] = [cal, Xs1]
-    _second_look(fits, sim_batch, real_batch, Xr, Xs0, feature_fn, measure, budget, min_shrinkage, progress)
+    _second_look(fits, sim_batch, real_batch, Xr, Xs0, feature_fn, measure, budget, min_shrinkage, progress,
+                 second_look)
     for effect, cal, Xs1, score_seed, rng, _, _ in fits:
 
         shrink = _shrinkage(cal.score_before, cal.score_after)
@@ -1062,33 +1071,39 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
     return table.reset_index(drop=True)
 
 
-def _second_look(fits, sim_batch, real_batch, Xr, Xs0, feature_fn, measure, budget, min_shrinkage, progress):
-    """One more budget for the leading candidate from its own scan, where it has one (``scan_start``).
+def _second_look(fits, sim_batch, real_batch, Xr, Xs0, feature_fn, measure, budget, min_shrinkage, progress,
+                 which="leader"):
+    """One more budget from its own scan for a candidate that has one (``scan_start``).
 
-    Only a candidate that leads the ranking after the refinement and already
-    removes ``min_shrinkage`` of the gap (one the verdict may rest on) is
-    scanned: the scan (:func:`~gearpipe.gap._relief_scan.relief_scan` for a
-    tip relief) costs hundreds of re-simulations, and so no other diagnosis
-    pays for it or changes.  The search resumes from every earlier evaluation
-    with the scan's point as its next start; ``fits`` is updated in place.
+    With ``which='leader'`` only a candidate that leads the ranking after the
+    refinement and already removes ``min_shrinkage`` of the gap (one the
+    verdict may rest on) is scanned: the scan
+    (:func:`~gearpipe.gap._relief_scan.relief_scan` for a tip relief) costs
+    hundreds of re-simulations, and so no other diagnosis pays for it or
+    changes; ``'all'`` scans every candidate with a ``scan_start``, ``'none'``
+    none.  The search resumes from every earlier evaluation with the scan's
+    point as its next start; ``fits`` is updated in place.
     """
-    if real_batch is None or not fits:
+    if real_batch is None or not fits or which == "none":
         return
-    lead = max(fits, key=lambda f: _shrinkage(f[1].score_before, f[1].score_after))
-    effect, cal, _, _, rng, state, fitted = lead
-    scan = getattr(effect, "scan_start", None)
-    if scan is None or not _shrinkage(cal.score_before, cal.score_after) >= min_shrinkage:
-        return
-    start = scan(sim_batch, real_batch)
-    if not start:
-        return
-    cal, _, Xs1, _, _, _ = _calibrate(clone(effect).set_params(**start), sim_batch, Xr, Xs0, feature_fn, measure,
-                                      cal.n_evals + budget, fitted, rng, resume=state)
-    lead[1:3] = [cal, Xs1]
-    if progress is not None:
-        at = ", ".join(f"{k}={v:.3g}" for k, v in start.items())
-        progress(f"second look at {cal.effect_name} from its scan ({at}): removes "
-                 f"{_shrinkage(cal.score_before, cal.score_after):.2f} of the gap")
+    if which == "leader":
+        lead = max(fits, key=lambda f: _shrinkage(f[1].score_before, f[1].score_after))
+        chosen = [lead] if _shrinkage(lead[1].score_before, lead[1].score_after) >= min_shrinkage else []
+    else:
+        chosen = list(fits)
+    for fit in chosen:
+        effect, cal, _, _, rng, state, fitted = fit
+        scan = getattr(effect, "scan_start", None)
+        start = scan(sim_batch, real_batch) if scan is not None else {}
+        if not start:
+            continue
+        cal, _, Xs1, _, _, _ = _calibrate(clone(effect).set_params(**start), sim_batch, Xr, Xs0, feature_fn,
+                                          measure, cal.n_evals + budget, fitted, rng, resume=state)
+        fit[1:3] = [cal, Xs1]
+        if progress is not None:
+            at = ", ".join(f"{k}={v:.3g}" for k, v in start.items())
+            progress(f"second look at {cal.effect_name} from its scan ({at}): removes "
+                     f"{_shrinkage(cal.score_before, cal.score_after):.2f} of the gap")
 
 
 def diagnose_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: SignalBatch, real_features: ArrayLike,

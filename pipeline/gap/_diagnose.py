@@ -523,7 +523,8 @@ def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
                  n_boot: int = 100, min_shrinkage: float = 0.5, min_step_shrinkage: float = 0.25,
                  min_auc_shrinkage: float = 0.5, max_effects: int = 3, max_candidates: int = 4, alpha: float = 0.05,
                  label: str = "severity", condition: str = "condition", n_harmonics: int | str = 3,
-                 progress: Callable[..., Any] | None = None, random_state: int | None = 0) -> GapDiagnosis:
+                 progress: Callable[..., Any] | None = None, second_look: str = "leader",
+                 random_state: int | None = 0) -> GapDiagnosis:
     """Where a simulated dataset differs from a recording, which effect causes it, how far it shrinks.
 
     Parameters
@@ -581,6 +582,10 @@ def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
     progress : callable, optional
         Called with a line of text as the diagnosis advances (every
         calibrated candidate, the gap test).
+    second_look : {'leader', 'all', 'none'}, default='leader'
+        Which in-model candidates with a scan (a tip relief) get one more
+        budget from it: see :func:`~gearpipe.gap.rank_effects`.  The
+        benchmark's counts were measured with 'leader'.
     random_state : None or int, default=0
         Seed of everything random.
 
@@ -610,17 +615,18 @@ def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
     with threadpool_limits(1, user_api="blas"):
         return _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n_boot, min_shrinkage,
                              min_step_shrinkage, min_auc_shrinkage, max_effects, max_candidates, alpha, label,
-                             condition, n_harmonics, progress, random_state)
+                             condition, n_harmonics, progress, random_state, second_look)
 
 
 def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n_boot, min_shrinkage,
                   min_step_shrinkage, min_auc_shrinkage, max_effects, max_candidates, alpha, label, condition,
-                  n_harmonics, progress, random_state):
+                  n_harmonics, progress, random_state, second_look="leader"):
     from ..io import SignalBatch
 
     validate_type("sim_batch", sim_batch, SignalBatch)
     validate_type("real_batch", real_batch, SignalBatch)
     check_option("measure", measure, _MEASURES)
+    check_option("second_look", second_look, ("leader", "all", "none"))
     budget = ensure_int("budget", budget, minimum=1)
     n_boot = ensure_int("n_boot", n_boot, minimum=10)
     max_effects = ensure_int("max_effects", max_effects, minimum=1)
@@ -686,7 +692,8 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
     if gap_found:
         ranking = rank_effects(candidates, sim_batch, F_real, feature_fn=feature_fn, measure=measure, budget=budget,
                                n_boot=n_boot, min_shrinkage=min_shrinkage, alpha=alpha, real_batch=real_batch,
-                               min_auc_shrinkage=min_auc_shrinkage, progress=progress, random_state=rank_seed)
+                               min_auc_shrinkage=min_auc_shrinkage, progress=progress, second_look=second_look,
+                               random_state=rank_seed)
         combination, chosen, explained_batch, X_exp, unidentified = _combine(
             ranking, by_name, sim_batch, Xs0, Xr, list(F_sim.columns), feature_fn, measure, budget, max_effects,
             max_candidates, min_shrinkage, min_step_shrinkage, n_boot, alpha, rng)

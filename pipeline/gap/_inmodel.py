@@ -343,9 +343,21 @@ class MeshTipRelief(InModelEffect):
         """Where a second search starts when the relief leads a ranking: a scan of the mesh lines.
 
         :func:`~gearpipe.gap._relief_scan.relief_scan` (about 800
-        re-simulated pairs of signals; parameters and return value as
-        there); the ranking calls it only for a leading relief (see
-        :func:`~gearpipe.gap.rank_effects`).
+        re-simulated pairs of signals); the ranking calls it only for a
+        leading relief (see :func:`~gearpipe.gap.rank_effects`).
+
+        Parameters
+        ----------
+        sim_batch : SignalBatch
+            The simulation whose signals are re-simulated.
+        real_batch : SignalBatch
+            The recording whose mesh lines are matched.
+
+        Returns
+        -------
+        dict
+            Start values of ``amount_um`` and ``length_fraction``; ``{}``
+            where there is nothing to scan.
         """
         from ._relief_scan import relief_scan
 

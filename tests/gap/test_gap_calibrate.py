@@ -285,3 +285,22 @@ def test_no_scan_for_a_candidate_that_does_not_lead_or_removes_too_little(sim):
     assert ranked["effect"].iloc[0] == "MainsInterference" and _ScannedNoise.calls == []
     alone = rank_effects([_ScannedNoise()], sim, real, **kw)  # leads, but noise makes no lines
     assert alone["shrinkage"].iloc[0] < 0.5 and _ScannedNoise.calls == []
+
+
+def test_second_look_all_scans_a_trailing_candidate_and_none_scans_nothing(sim):
+    real_batch = MainsInterference(amplitude=0.5, n_harmonics=3).apply(sim, random_state=1)
+    real = cheap_features(real_batch)
+    kw = dict(feature_fn=cheap_features, budget=4, n_boot=10, refine=0, real_batch=real_batch, random_state=0)
+    _ScannedNoise.calls = []
+    ranked = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, second_look="all", **kw)
+    assert ranked["effect"].iloc[0] == "MainsInterference" and _ScannedNoise.calls == [sim.n_signals]
+    assert ranked.set_index("effect").loc["_ScannedNoise", "n_evals"] == 8  # its budget, then one more
+    noisy = AdditiveNoise(snr_db=10.0).apply(sim, random_state=1)
+    rank_effects([_ScannedNoise()], sim, cheap_features(noisy), second_look="none", **dict(kw, real_batch=noisy))
+    assert _ScannedNoise.calls == [sim.n_signals]
+    with pytest.raises(ParameterError, match="second_look"):
+        rank_effects([_ScannedNoise()], sim, real, second_look="first", **kw)
+    from gearpipe.gap import diagnose_gap
+
+    with pytest.raises(ParameterError, match="second_look"):
+        diagnose_gap(sim, real_batch, second_look="first")
