@@ -757,7 +757,7 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
     settings = dict(measure=measure, budget=budget, n_boot=n_boot, min_shrinkage=min_shrinkage,
                     min_step_shrinkage=min_step_shrinkage, min_auc_shrinkage=min_auc_shrinkage, max_effects=max_effects, max_candidates=max_candidates,
                     alpha=alpha, label=label, condition=condition, random_state=random_state,
-                    n_sim=int(sim_batch.n_signals), n_real=int(real_batch.n_signals), z1=z1, n_revs=n_revs,
+                    second_look=second_look, n_sim=int(sim_batch.n_signals), n_real=int(real_batch.n_signals), z1=z1, n_revs=n_revs,
                     samples_per_rev=spr, features=feature_settings,
                     candidates=list(by_name))
     verdict = " + ".join(type(e).__name__ for e, _ in chosen) if chosen else status
