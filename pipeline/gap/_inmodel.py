@@ -93,25 +93,52 @@ def resimulate(batch: SignalBatch, changes: dict[str, Any]) -> tuple[np.ndarray,
         effects, the changed configuration is invalid, or a signal id is not
         in the configuration's grid.
     """
-    from ..simulate._dynamics import DriveTrain
-    from ..simulate._generator import _cases, sensor_channel, simulate_cases, validate_config
-    from ..simulate._geometry import GearPair
+    from ..simulate._generator import sensor_channel, simulate_cases
 
     config = generator_config(batch)
     config.update(copy.deepcopy(changes))
-    ids = batch.meta["signal_id"].astype(str).tolist()
     if batch.info.get("twin_of") == "gfd":
-        return _resimulate_twin(batch, config, ids)
+        return _resimulate_twin(batch, config, batch.meta["signal_id"].astype(str).tolist())
+    pair, drive, config, cases = _batch_cases(batch, config)
+    acc, _, _, _ = simulate_cases(pair, drive, cases, config)
+    return acc.astype(np.float64), config, sensor_channel(config)
+
+
+def _batch_cases(batch: SignalBatch, config: dict[str, Any]) -> tuple[Any, Any, dict[str, Any], list[Any]]:
+    """The simulator's cases of a batch's rows under a generator configuration.
+
+    Parameters
+    ----------
+    batch : SignalBatch
+        A simulated batch, possibly a subset of its grid; its
+        ``meta['signal_id']`` picks the cases.
+    config : dict
+        A generator configuration (the batch's own, possibly changed).
+
+    Returns
+    -------
+    pair, drive, config, cases
+        The ``GearPair``, the ``DriveTrain``, the validated configuration and
+        one ``Case`` per row of ``batch``, in row order.
+
+    Raises
+    ------
+    ParameterError
+        If the configuration is invalid or a signal id is not in its grid.
+    """
+    from ..simulate._dynamics import DriveTrain
+    from ..simulate._generator import _cases, validate_config
+    from ..simulate._geometry import GearPair
+
     config = validate_config(config)
     pair = GearPair.from_dict(config["pair"])
-    drive = DriveTrain(**config["drive"])
     by_id = {row["signal_id"]: case for case, row in _cases(config, pair)}
+    ids = batch.meta["signal_id"].astype(str).tolist()
     missing = [i for i in ids if i not in by_id]
     if missing:
         raise ParameterError(f"The batch's signal ids {missing[:5]} are not in the grid of its configuration; "
                              "a re-simulation needs the batch as the generator wrote it (or a subset).")
-    acc, _, _, _ = simulate_cases(pair, drive, [by_id[i] for i in ids], config)
-    return acc.astype(np.float64), config, sensor_channel(config)
+    return pair, DriveTrain(**config["drive"]), config, [by_id[i] for i in ids]
 
 
 def _resimulate_twin(batch, config, ids):

@@ -73,21 +73,17 @@ def relief_scan(effect, sim_batch, real_batch):
     """
     from scipy.optimize import minimize
 
-    from ..simulate._dynamics import DriveTrain
     from ..simulate._faults import TipRelief
-    from ..simulate._generator import _cases, simulate_cases, validate_config
-    from ..simulate._geometry import GearPair
+    from ..simulate._generator import simulate_cases
     from ._demodulate import demodulated_pair, mesh_baseband
-    from ._inmodel import _active_half, generator_config
+    from ._inmodel import _active_half, _batch_cases, generator_config
 
     try:
         config = generator_config(sim_batch, type(effect).__name__)
-        if sim_batch.info.get("twin_of") or config.get("corrections"):
-            return {}
-        config = validate_config(config)
-    except (ParameterError, KeyError, TypeError, ValueError):
+    except ParameterError:
         return {}
-    pair = GearPair.from_dict(config["pair"])
+    if sim_batch.info.get("twin_of") or config.get("corrections"):
+        return {}
     demod = demodulated_pair(sim_batch, real_batch, type(effect).__name__, 64)
     if demod is None:
         return {}
@@ -98,12 +94,10 @@ def relief_scan(effect, sim_batch, real_batch):
     measured = np.stack([_log_power(m_real[r]) - _log_power(m_sim[s]) for s, r in groups])
     plain = np.log(np.abs(m_sim[rows]) ** 2 + 1e-300)
     some = sim_batch.subset(rows)
-    by_id = {row["signal_id"]: case for case, row in _cases(config, pair)}
     try:
-        cases = [by_id[i] for i in some.meta["signal_id"].astype(str)]
-    except KeyError:
+        pair, drive, config, cases = _batch_cases(some, config)
+    except (ParameterError, KeyError, TypeError, ValueError):  # not the generator's grid, a malformed config
         return {}
-    drive = DriveTrain(**config["drive"])
     half = _active_half(config)
     (a_lo, a_hi), (f_lo, f_hi) = effect.bounds["amount_um"], effect.bounds["length_fraction"]
     cache = {}
