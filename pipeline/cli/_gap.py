@@ -63,10 +63,7 @@ def add_diagnose(gap_subparsers):
     p.add_argument("--harmonics", default=3, type=_harmonics,
                    help="mesh harmonics with features of their own: a number, or 'usable' for every one up to the "
                         "usable order (default: 3; the band localisation covers every usable one either way)")
-    p.add_argument("--second-look", choices=("leader", "all", "none"), default="leader",
-                   help="which tip relief gets one more search from a scan of its mesh lines: the leading one, if "
-                        "it removes half of the gap (default), every one whatever its rank (about two minutes "
-                        "more), or none")
+    _add_second_look(p)
     p.add_argument("--title", help="first heading of report.md")
     p.add_argument("--overwrite", action="store_true", help="replace an existing report folder")
     p.add_argument("--no-tracking", action="store_true", help="do not log to MLflow")
@@ -167,6 +164,7 @@ def add_benchmark(gap_subparsers):
     p.add_argument("--candidates", default="all", choices=("all", "library"),
                    help="candidates of every diagnosis: the library and the in-model effects (all), or the "
                         "post-processing library alone (library; much faster: nothing is re-simulated)")
+    _add_second_look(p)
     p.add_argument("--control-sizes", default="36,72,144", metavar="N,...",
                    help="signals a side of the controls (default: 36,72,144)")
     p.add_argument("--control-seeds", default="0", metavar="S,...",
@@ -177,6 +175,14 @@ def add_benchmark(gap_subparsers):
     add_tracking_args(p)
     p.set_defaults(func=run_benchmark)
     return p
+
+
+def _add_second_look(p):
+    """The --second-look option of ``gap diagnose`` and ``gap benchmark``."""
+    p.add_argument("--second-look", choices=("leader", "all", "none"), default="leader",
+                   help="which tip relief gets one more search from a scan of its mesh lines: the leading one, if "
+                        "it removes half of the gap (default), every one whatever its rank (about two minutes "
+                        "more), or none")
 
 
 def _control_names(text):
@@ -254,7 +260,7 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
 
         cases = gap_benchmark(sim, real_base, effects=effects, strengths=strengths, seeds=seeds,
                               measure=args.measure, budget=args.budget, n_boot=args.n_boot, progress=show,
-                              n_jobs=args.jobs, client=client, candidates=candidates)
+                              n_jobs=args.jobs, client=client, candidates=candidates, second_look=args.second_look)
         if args.out:  # written first: a failure while printing loses nothing
             write_table(cases.assign(hidden_params=cases["hidden_params"].map(str)), args.out)
         print()
@@ -269,7 +275,7 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
 
         ctrl = control_benchmark(sizes=sizes, cases=controls, seeds=control_seeds, measure=args.measure,
                                  budget=args.budget, n_boot=args.n_boot, n_jobs=args.jobs, progress=show_control,
-                                 client=client, effects=candidates)
+                                 client=client, effects=candidates, second_look=args.second_look)
         if out_controls:
             write_table(ctrl, out_controls)
         print()
@@ -285,7 +291,7 @@ def _benchmark_parts(args, tr, config, effects, controls, sizes, strengths, seed
                   "measure": args.measure, "budget": args.budget, "n_boot": args.n_boot, "config": config,
                   "jobs": args.jobs, "scheduler": args.scheduler, "controls": controls, "control_sizes": sizes,
                   "control_seeds": control_seeds,
-                  "candidates": args.candidates}
+                  "candidates": args.candidates, "second_look": args.second_look}
         run_id = log_benchmark(cases, tr, params=params, controls=ctrl)
         print(f"MLflow run {run_id} (experiment {args.experiment!r}, store {tr.uri})")
     return 0

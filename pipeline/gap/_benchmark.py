@@ -27,7 +27,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from .._validation import ParameterError, ensure_int, validate_type
+from .._validation import ParameterError, check_option, ensure_int, validate_type
 from ._diagnose import diagnose_gap
 from ._effects import EFFECTS
 from ._features import gap_features
@@ -90,7 +90,8 @@ def _footprint(real_base, real, settings, seed):
 
 
 def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), seeds=(0, 1), measure="mmd",
-                  budget=30, n_boot=30, random_state=0, progress=None, n_jobs=1, client=None, candidates=None):
+                  budget=30, n_boot=30, random_state=0, progress=None, n_jobs=1, client=None, candidates=None,
+                  second_look="leader"):
     """Run the diagnosis on every (hidden effect, strength, seed) and score it.
 
     Parameters
@@ -125,6 +126,8 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         The candidates of every diagnosis; by default :func:`diagnose_gap`'s
         (the library and the in-model effects); ``list(EFFECTS)`` for the
         post-processing library alone.
+    second_look : {'leader', 'all', 'none'}, default='leader'
+        Passed to :func:`diagnose_gap`.
 
     Returns
     -------
@@ -169,8 +172,9 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
             raise ParameterError(f"'strengths' must hold 1, 2 or 3, got {s!r}.")
     seeds = [ensure_int("seeds", s, minimum=0) for s in seeds]
     n_jobs = ensure_int("n_jobs", n_jobs, minimum=1)
-    specs = [(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, int(random_state), candidates)
-             for name in names for strength in strengths for seed in seeds]
+    check_option("second_look", second_look, ("leader", "all", "none"))
+    specs = [(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, int(random_state), candidates,
+              second_look) for name in names for strength in strengths for seed in seeds]
     return pd.DataFrame(_run_cases(_run_case, specs, n_jobs, progress, client))
 
 
@@ -207,7 +211,8 @@ def _run_cases(run, specs, n_jobs, progress, client=None):
         pool.shutdown(cancel_futures=True)
 
 
-def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, random_state, candidates=None):
+def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, random_state, candidates=None,
+              second_look="leader"):
     """One benchmark case: hide the effect, diagnose, score (a row of gap_benchmark's table)."""
     cls = EFFECTS[name]
     # the seed of a case depends on the effect's place in the library, not in 'effects'
@@ -218,7 +223,7 @@ def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boo
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         d = diagnose_gap(sim_batch, real, effects=candidates, measure=measure, budget=budget, n_boot=n_boot,
-                         random_state=case_seed)
+                         second_look=second_look, random_state=case_seed)
     ranking = d.ranking.set_index("effect")
     rest = d.ranking[d.ranking["effect"] != name]
     loo = str(rest.iloc[0]["effect"]) if len(rest) and bool(rest.iloc[0]["significant"]) else "unexplained"
@@ -441,7 +446,8 @@ def _random_load(x, batch, rng, *, cutoff_orders=8.0):
 
 
 def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=(0,), measure="mmd", budget=40,
-                      n_boot=30, n_jobs=1, progress=None, config=None, client=None, effects=None):
+                      n_boot=30, n_jobs=1, progress=None, config=None, client=None, effects=None,
+                      second_look="leader"):
     """The false-named rate: diagnoses of 'recordings' with no gap, or a gap no library effect represents.
 
     For every size (signals a side), seed and case of :data:`CONTROL_CASES`,
@@ -481,6 +487,8 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
     effects : sequence, optional
         The candidates of every diagnosis; by default :func:`diagnose_gap`'s
         (the library and the in-model effects).
+    second_look : {'leader', 'all', 'none'}, default='leader'
+        Passed to :func:`diagnose_gap`.
 
     Returns
     -------
@@ -521,6 +529,7 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
         raise ParameterError(f"'sizes' must be multiples of the {n_groups} (condition, class) groups of the "
                              f"simulation, got {bad}.")
     n_jobs = ensure_int("n_jobs", n_jobs, minimum=1)
+    check_option("second_look", second_look, ("leader", "all", "none"))
     specs = []
     for n in sizes:
         cfg["repetitions"] = n // n_groups
@@ -529,7 +538,7 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
             base = generate_batch(dict(cfg, seed=2 * seed + 1), progress=False)
             for case in cases:
                 real = _control_recording(case, base, cfg, 2 * seed)
-                specs.append((case, n, seed, sim, real, measure, budget, n_boot, effects))
+                specs.append((case, n, seed, sim, real, measure, budget, n_boot, effects, second_look))
     return pd.DataFrame(_run_cases(_run_control, specs, n_jobs, progress, client))
 
 
@@ -603,13 +612,13 @@ def _refusal(ranking, min_shrinkage):
     return "; ".join(out)
 
 
-def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None):
+def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None, second_look="leader"):
     t0 = time.perf_counter()
     case_seed = 7919 * seed + 31 * n + _CASE_SEED_ORDER[case]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         d = diagnose_gap(sim, real, effects=effects, measure=measure, budget=budget, n_boot=n_boot,
-                         random_state=case_seed)
+                         second_look=second_look, random_state=case_seed)
     top = d.ranking.iloc[0] if len(d.ranking) else None
     expected = IN_MODEL_CASES[case][1] if case in IN_MODEL_CASES else ""
     correct = bool(expected) and bool(d.effects) and d.effects[0]["name"] == expected

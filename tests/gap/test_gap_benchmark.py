@@ -74,6 +74,8 @@ def test_errors(batches):
         gap_benchmark(*batches, effects=["NoSuchEffect"])
     with pytest.raises(ParameterError, match="strengths"):
         gap_benchmark(*batches, effects=["AdditiveNoise"], strengths=(4,))
+    with pytest.raises(ParameterError, match="second_look"):
+        gap_benchmark(*batches, effects=["AdditiveNoise"], second_look="first")
 
 
 def test_parallel_cases_give_the_serial_table(batches):

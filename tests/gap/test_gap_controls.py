@@ -27,15 +27,16 @@ def kept(request):
     """control_benchmark at 8 a side, seeds 0 and 1, with a stand-in diagnosis that keeps the batches."""
     seen = []
 
-    def keep(case, n, seed, sim, real, measure, budget, n_boot, effects=None):
+    def keep(case, n, seed, sim, real, measure, budget, n_boot, effects=None, second_look="leader"):
         seen.append((case, n, seed, sim, real))
-        return {"case": case, "n_side": n, "seed": seed, "sim": _digest(sim), "real": _digest(real)}
+        return {"case": case, "n_side": n, "seed": seed, "sim": _digest(sim), "real": _digest(real),
+                "second_look": second_look}
 
     mp = pytest.MonkeyPatch()
     mp.setattr(_benchmark, "_run_control", keep)
     try:
         table = control_benchmark(sizes=(8,), cases=("null", "foreign_line", "random_am"), seeds=(0, 1),
-                                  config=GRID)
+                                  config=GRID, second_look="all")
     finally:
         mp.undo()
     return table, seen
@@ -120,6 +121,9 @@ def test_cli_passes_control_seeds(monkeypatch, capsys):
     assert seen["seeds"] == [0]  # the default: one seed, as before the option
     assert main(args + ["--control-seeds", "0,1,2"]) == 0
     assert seen["seeds"] == [0, 1, 2] and seen["cases"] == ["null", "foreign_line"]
+    assert seen["second_look"] == "leader"  # the default, as diagnose_gap's
+    assert main(args + ["--second-look", "all"]) == 0
+    assert seen["second_look"] == "all"
     for bad in ("0,0", "-1", "a", ""):
         assert main(args + ["--control-seeds", bad]) == 2
         assert "--control-seeds must be" in capsys.readouterr().err
@@ -128,6 +132,13 @@ def test_cli_passes_control_seeds(monkeypatch, capsys):
 def test_unknown_case_is_refused():
     with pytest.raises(ParameterError, match="Unknown control"):
         control_benchmark(cases=("foreign",))
+    with pytest.raises(ParameterError, match="second_look"):
+        control_benchmark(cases=("null",), second_look="first")
+
+
+def test_second_look_reaches_every_diagnosis(kept):
+    table, _ = kept
+    assert set(table["second_look"]) == {"all"}
 
 
 def test_false_named_rate_with_its_exact_upper_bound():
