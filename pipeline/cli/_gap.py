@@ -179,10 +179,10 @@ def add_benchmark(gap_subparsers):
 
 def _add_second_look(p):
     """The --second-look option of ``gap diagnose`` and ``gap benchmark``."""
-    p.add_argument("--second-look", choices=("leader", "all", "none"), default="leader",
-                   help="which tip relief gets one more search from a scan of its mesh lines: the leading one, if "
-                        "it removes half of the gap (default), every one whatever its rank (about two minutes "
-                        "more), or none")
+    p.add_argument("--second-look", choices=("all", "leader", "none"), default="all",
+                   help="which tip relief gets one more search from a scan of its mesh lines: every one whatever "
+                        "its rank (default; about two minutes), only a leading one that removes half of the gap, "
+                        "or none")
 
 
 def _control_names(text):

@@ -91,7 +91,7 @@ def _footprint(real_base, real, settings, seed):
 
 def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), seeds=(0, 1), measure="mmd",
                   budget=30, n_boot=30, random_state=0, progress=None, n_jobs=1, client=None, candidates=None,
-                  second_look="leader"):
+                  second_look="all"):
     """Run the diagnosis on every (hidden effect, strength, seed) and score it.
 
     Parameters
@@ -126,7 +126,7 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
         The candidates of every diagnosis; by default :func:`diagnose_gap`'s
         (the library and the in-model effects); ``list(EFFECTS)`` for the
         post-processing library alone.
-    second_look : {'leader', 'all', 'none'}, default='leader'
+    second_look : {'all', 'leader', 'none'}, default='all'
         Passed to :func:`diagnose_gap`.
 
     Returns
@@ -212,7 +212,7 @@ def _run_cases(run, specs, n_jobs, progress, client=None):
 
 
 def _run_case(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, random_state, candidates=None,
-              second_look="leader"):
+              second_look="all"):
     """One benchmark case: hide the effect, diagnose, score (a row of gap_benchmark's table)."""
     cls = EFFECTS[name]
     # the seed of a case depends on the effect's place in the library, not in 'effects'
@@ -447,7 +447,7 @@ def _random_load(x, batch, rng, *, cutoff_orders=8.0):
 
 def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=(0,), measure="mmd", budget=40,
                       n_boot=30, n_jobs=1, progress=None, config=None, client=None, effects=None,
-                      second_look="leader"):
+                      second_look="all"):
     """The false-named rate: diagnoses of 'recordings' with no gap, or a gap no library effect represents.
 
     For every size (signals a side), seed and case of :data:`CONTROL_CASES`,
@@ -487,7 +487,7 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
     effects : sequence, optional
         The candidates of every diagnosis; by default :func:`diagnose_gap`'s
         (the library and the in-model effects).
-    second_look : {'leader', 'all', 'none'}, default='leader'
+    second_look : {'all', 'leader', 'none'}, default='all'
         Passed to :func:`diagnose_gap`.
 
     Returns
@@ -612,7 +612,7 @@ def _refusal(ranking, min_shrinkage):
     return "; ".join(out)
 
 
-def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None, second_look="leader"):
+def _run_control(case, n, seed, sim, real, measure, budget, n_boot, effects=None, second_look="all"):
     t0 = time.perf_counter()
     case_seed = 7919 * seed + 31 * n + _CASE_SEED_ORDER[case]
     with warnings.catch_warnings():

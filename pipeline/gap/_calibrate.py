@@ -61,9 +61,8 @@ left 0.13-0.70 of the gap).
 
 A second look
 -------------
-A candidate with a ``scan_start`` (:class:`~gearpipe.gap.MeshTipRelief`) that
-leads the ranking after the refinement and removes at least
-``min_shrinkage`` of the gap gets one more budget: its search resumes from
+A candidate with a ``scan_start`` (:class:`~gearpipe.gap.MeshTipRelief`)
+gets one more budget, whatever its rank: its search resumes from
 every earlier evaluation, with its scan's point as the next start
 (:func:`~gearpipe.gap._relief_scan.relief_scan`: the mesh lines of one
 re-simulated signal per (condition, class) group, at most four, matched over
@@ -71,8 +70,10 @@ a coarse and a fine grid; about two minutes).  A relief about the static
 deflection (2 um over 3 mm) has a basin a few hundredths of the box wide
 among neighbouring valleys, where the emulator ended on every seed tried;
 the scan's point lay within 3 % of both values on seeds 0 and 1 (36 signals
-a side).  Only the leader is scanned, so no other ranking pays for it or
-changes.
+a side).  Every relief is scanned, not only a leading one, because a relief
+whose first fit ended in another valley does not lead (the 2-um relief in
+three of seven diagnoses); ``second_look='leader'`` scans only a leader that
+removes ``min_shrinkage`` of the gap, as before.
 
 Which parameters are fitted
 ---------------------------
@@ -884,7 +885,7 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
                  feature_fn: Callable[..., Any], measure: str = "mmd", budget: int = 30, n_boot: int = 100,
                  min_shrinkage: float = 0.5, alpha: float = 0.05, refine: int = 3,
                  real_batch: SignalBatch | None = None, min_auc_shrinkage: float = 0.5,
-                 progress: Callable[..., Any] | None = None, second_look: str = "leader",
+                 progress: Callable[..., Any] | None = None, second_look: str = "all",
                  random_state: int | np.random.Generator | None = 0) -> pd.DataFrame:
     """Calibrate every candidate effect and rank them by how much of the gap they remove.
 
@@ -929,13 +930,11 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         the classifier cannot tell from the recording.
     progress : callable, optional
         Called with a line of text after every calibrated candidate.
-    second_look : {'leader', 'all', 'none'}, default='leader'
+    second_look : {'all', 'leader', 'none'}, default='all'
         Which candidates with a ``scan_start`` get one more budget from their
-        scan (module docstring, "A second look"): the one leading after the
-        refinement if it removes ``min_shrinkage`` of the gap (the default,
-        the setting every benchmark count was measured with), every one
-        whatever its rank (about two minutes each: for a recording suspected
-        of a relief whose first fit did not lead), or none.
+        scan (module docstring, "A second look"): every one whatever its rank
+        (about two minutes each), only the one leading after the refinement
+        if it removes ``min_shrinkage`` of the gap, or none.
     random_state : None, int or numpy.random.Generator, default=0
         Seed; every effect gets its own child seed, so adding a candidate does
         not change the others' first calibration.
@@ -1072,7 +1071,7 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
 
 
 def _second_look(fits, sim_batch, real_batch, Xr, Xs0, feature_fn, measure, budget, min_shrinkage, progress,
-                 which="leader"):
+                 which="all"):
     """One more budget from its own scan for a candidate that has one (``scan_start``).
 
     With ``which='leader'`` only a candidate that leads the ranking after the

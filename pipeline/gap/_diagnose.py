@@ -523,7 +523,7 @@ def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
                  n_boot: int = 100, min_shrinkage: float = 0.5, min_step_shrinkage: float = 0.25,
                  min_auc_shrinkage: float = 0.5, max_effects: int = 3, max_candidates: int = 4, alpha: float = 0.05,
                  label: str = "severity", condition: str = "condition", n_harmonics: int | str = 3,
-                 progress: Callable[..., Any] | None = None, second_look: str = "leader",
+                 progress: Callable[..., Any] | None = None, second_look: str = "all",
                  random_state: int | None = 0) -> GapDiagnosis:
     """Where a simulated dataset differs from a recording, which effect causes it, how far it shrinks.
 
@@ -582,10 +582,9 @@ def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
     progress : callable, optional
         Called with a line of text as the diagnosis advances (every
         calibrated candidate, the gap test).
-    second_look : {'leader', 'all', 'none'}, default='leader'
+    second_look : {'all', 'leader', 'none'}, default='all'
         Which in-model candidates with a scan (a tip relief) get one more
-        budget from it: see :func:`~gearpipe.gap.rank_effects`.  The
-        benchmark's counts were measured with 'leader'.
+        budget from it: see :func:`~gearpipe.gap.rank_effects`.
     random_state : None or int, default=0
         Seed of everything random.
 
@@ -620,7 +619,7 @@ def diagnose_gap(sim_batch: SignalBatch, real_batch: SignalBatch, *,
 
 def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n_boot, min_shrinkage,
                   min_step_shrinkage, min_auc_shrinkage, max_effects, max_candidates, alpha, label, condition,
-                  n_harmonics, progress, random_state, second_look="leader"):
+                  n_harmonics, progress, random_state, second_look="all"):
     from ..io import SignalBatch
 
     validate_type("sim_batch", sim_batch, SignalBatch)

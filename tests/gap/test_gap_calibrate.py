@@ -276,10 +276,11 @@ def test_a_leading_candidate_with_a_scan_resumes_its_search_from_it(sim):
     assert scanned.loc["MainsInterference", "params"] == plain.loc["MainsInterference", "params"]
 
 
-def test_no_scan_for_a_candidate_that_does_not_lead_or_removes_too_little(sim):
+def test_leader_scans_no_candidate_that_does_not_lead_or_removes_too_little(sim):
     real_batch = MainsInterference(amplitude=0.5, n_harmonics=3).apply(sim, random_state=1)
     real = cheap_features(real_batch)
-    kw = dict(feature_fn=cheap_features, budget=2, n_boot=10, refine=1, real_batch=real_batch, random_state=0)
+    kw = dict(feature_fn=cheap_features, budget=2, n_boot=10, refine=1, real_batch=real_batch, random_state=0,
+              second_look="leader")
     _ScannedNoise.calls = []
     ranked = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, **kw)
     assert ranked["effect"].iloc[0] == "MainsInterference" and _ScannedNoise.calls == []
@@ -287,12 +288,12 @@ def test_no_scan_for_a_candidate_that_does_not_lead_or_removes_too_little(sim):
     assert alone["shrinkage"].iloc[0] < 0.5 and _ScannedNoise.calls == []
 
 
-def test_second_look_all_scans_a_trailing_candidate_and_none_scans_nothing(sim):
+def test_second_look_all_by_default_scans_a_trailing_candidate_and_none_scans_nothing(sim):
     real_batch = MainsInterference(amplitude=0.5, n_harmonics=3).apply(sim, random_state=1)
     real = cheap_features(real_batch)
     kw = dict(feature_fn=cheap_features, budget=4, n_boot=10, refine=0, real_batch=real_batch, random_state=0)
     _ScannedNoise.calls = []
-    ranked = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, second_look="all", **kw)
+    ranked = rank_effects([_ScannedNoise(), MainsInterference()], sim, real, **kw)  # 'all', the default
     assert ranked["effect"].iloc[0] == "MainsInterference" and _ScannedNoise.calls == [sim.n_signals]
     assert ranked.set_index("effect").loc["_ScannedNoise", "n_evals"] == 8  # its budget, then one more
     noisy = AdditiveNoise(snr_db=10.0).apply(sim, random_state=1)

@@ -27,7 +27,7 @@ def kept(request):
     """control_benchmark at 8 a side, seeds 0 and 1, with a stand-in diagnosis that keeps the batches."""
     seen = []
 
-    def keep(case, n, seed, sim, real, measure, budget, n_boot, effects=None, second_look="leader"):
+    def keep(case, n, seed, sim, real, measure, budget, n_boot, effects=None, second_look="all"):
         seen.append((case, n, seed, sim, real))
         return {"case": case, "n_side": n, "seed": seed, "sim": _digest(sim), "real": _digest(real),
                 "second_look": second_look}
@@ -36,7 +36,7 @@ def kept(request):
     mp.setattr(_benchmark, "_run_control", keep)
     try:
         table = control_benchmark(sizes=(8,), cases=("null", "foreign_line", "random_am"), seeds=(0, 1),
-                                  config=GRID, second_look="all")
+                                  config=GRID, second_look="leader")
     finally:
         mp.undo()
     return table, seen
@@ -121,9 +121,9 @@ def test_cli_passes_control_seeds(monkeypatch, capsys):
     assert seen["seeds"] == [0]  # the default: one seed, as before the option
     assert main(args + ["--control-seeds", "0,1,2"]) == 0
     assert seen["seeds"] == [0, 1, 2] and seen["cases"] == ["null", "foreign_line"]
-    assert seen["second_look"] == "leader"  # the default, as diagnose_gap's
-    assert main(args + ["--second-look", "all"]) == 0
-    assert seen["second_look"] == "all"
+    assert seen["second_look"] == "all"  # the default, as diagnose_gap's
+    assert main(args + ["--second-look", "leader"]) == 0
+    assert seen["second_look"] == "leader"
     for bad in ("0,0", "-1", "a", ""):
         assert main(args + ["--control-seeds", bad]) == 2
         assert "--control-seeds must be" in capsys.readouterr().err
@@ -138,7 +138,7 @@ def test_unknown_case_is_refused():
 
 def test_second_look_reaches_every_diagnosis(kept):
     table, _ = kept
-    assert set(table["second_look"]) == {"all"}
+    assert set(table["second_look"]) == {"leader"}
 
 
 def test_false_named_rate_with_its_exact_upper_bound():

@@ -122,7 +122,7 @@ def test_features_can_reach_every_usable_mesh_harmonic(small_batches):
         warnings.simplefilter("ignore", UserWarning)
         d = diagnose_gap(*small_batches, n_harmonics="usable", budget=2, n_boot=10, random_state=0)  # null: no fit
     s = d.settings
-    assert s["second_look"] == "leader"  # recorded in the report's settings
+    assert s["second_look"] == "all"  # recorded in the report's settings
     expected = len(usable_harmonics(s["z1"], s["samples_per_rev"], sidebands=(3.5,)))
     assert s["features"]["n_harmonics"] == expected >= 10
     cols = set(d.sim_features.columns)
