@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from .._validation import ParameterError, check_option, ensure_int, validate_type
+from ._calibrate import SECOND_LOOKS
 from ._diagnose import diagnose_gap
 from ._effects import EFFECTS
 from ._features import gap_features
@@ -172,7 +173,7 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
             raise ParameterError(f"'strengths' must hold 1, 2 or 3, got {s!r}.")
     seeds = [ensure_int("seeds", s, minimum=0) for s in seeds]
     n_jobs = ensure_int("n_jobs", n_jobs, minimum=1)
-    check_option("second_look", second_look, ("leader", "all", "none"))
+    check_option("second_look", second_look, SECOND_LOOKS)
     specs = [(name, strength, seed, sim_batch, real_base, measure, budget, n_boot, int(random_state), candidates,
               second_look) for name in names for strength in strengths for seed in seeds]
     return pd.DataFrame(_run_cases(_run_case, specs, n_jobs, progress, client))
@@ -529,7 +530,7 @@ def control_benchmark(*, sizes=CONTROL_SIZES, cases=tuple(CONTROL_CASES), seeds=
         raise ParameterError(f"'sizes' must be multiples of the {n_groups} (condition, class) groups of the "
                              f"simulation, got {bad}.")
     n_jobs = ensure_int("n_jobs", n_jobs, minimum=1)
-    check_option("second_look", second_look, ("leader", "all", "none"))
+    check_option("second_look", second_look, SECOND_LOOKS)
     specs = []
     for n in sizes:
         cfg["repetitions"] = n // n_groups

@@ -616,6 +616,8 @@ _N_CANDIDATES = 2048  # points where the emulator is searched per proposal
 _N_COMPONENTS = 8  # principal components of the targets the emulator models
 _REFIT_EVERY = 4  # evaluations between fits of the emulator's kernel hyperparameters
 _REFINE_BUDGETS = 2  # further budgets of the best candidates' search (see rank_effects' refine)
+#: The values of ``second_look`` (rank_effects, diagnose_gap, the benchmarks, ``--second-look``), the default first.
+SECOND_LOOKS = ("all", "leader", "none")
 
 
 def _emulator_targets(X, Xr, scale):
@@ -992,7 +994,7 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
         raise ParameterError(f"'effects' lists {dup} more than once; give each effect class once.")
     n_boot = ensure_int("n_boot", n_boot, minimum=1)
     refine = ensure_int("refine", refine, minimum=0)
-    check_option("second_look", second_look, ("leader", "all", "none"))
+    check_option("second_look", second_look, SECOND_LOOKS)
     min_shrinkage = check_range("min_shrinkage", min_shrinkage, 0.0, 1.0, high_inclusive=False)
     feature_names = list(map(str, real_features.columns)) if isinstance(real_features, pd.DataFrame) else None
     Xr, Xs0, budget = _check_common(sim_batch, real_features, feature_fn, measure, budget, random_state)

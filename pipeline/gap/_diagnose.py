@@ -38,6 +38,7 @@ from sklearn.base import clone
 
 from .._validation import ParameterError, check_option, check_range, ensure_int, validate_type
 from ._calibrate import (
+    SECOND_LOOKS,
     _MEASURES,
     _REPORTED,
     _as_features,
@@ -625,7 +626,7 @@ def _diagnose_gap(sim_batch, real_batch, effects, feature_fn, measure, budget, n
     validate_type("sim_batch", sim_batch, SignalBatch)
     validate_type("real_batch", real_batch, SignalBatch)
     check_option("measure", measure, _MEASURES)
-    check_option("second_look", second_look, ("leader", "all", "none"))
+    check_option("second_look", second_look, SECOND_LOOKS)
     budget = ensure_int("budget", budget, minimum=1)
     n_boot = ensure_int("n_boot", n_boot, minimum=10)
     max_effects = ensure_int("max_effects", max_effects, minimum=1)

@@ -4,6 +4,7 @@ out-of-library kinds (a foreign line series, a random load) built as described.
 No diagnosis runs here (``_run_control`` is replaced by one that keeps the 'recordings'):
 the diagnoses of the controls are tested in test_gap_benchmark.py and test_gap_benchmark_dask.py.
 """
+import argparse
 import hashlib
 
 import numpy as np
@@ -122,6 +123,13 @@ def test_cli_passes_control_seeds(monkeypatch, capsys):
     assert main(args + ["--control-seeds", "0,1,2"]) == 0
     assert seen["seeds"] == [0, 1, 2] and seen["cases"] == ["null", "foreign_line"]
     assert seen["second_look"] == "all"  # the default, as diagnose_gap's
+    from gearpipe.cli._gap import _add_second_look
+    from gearpipe.gap._calibrate import SECOND_LOOKS
+
+    parser = argparse.ArgumentParser()
+    _add_second_look(parser)
+    option = parser._option_string_actions["--second-look"]
+    assert tuple(option.choices) == SECOND_LOOKS and option.default == SECOND_LOOKS[0]
     assert main(args + ["--second-look", "leader"]) == 0
     assert seen["second_look"] == "leader"
     for bad in ("0,0", "-1", "a", ""):
