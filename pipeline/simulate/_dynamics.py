@@ -637,15 +637,12 @@ def _add_tooth_errors(tab, errors, theta):
 
 def _lookup(tables, theta):
     """Linear interpolation of per-signal periodic tables (n, r, N) at angles (n, m)."""
+    from ._rk4_numba import periodic_lookup
+
     n_tab = tables.shape[-1]
     x = np.mod(theta, 2 * np.pi) * (n_tab / (2 * np.pi))
-    i0 = np.floor(x).astype(np.intp)
-    frac = x - i0
-    i0 %= n_tab
-    i1 = (i0 + 1) % n_tab
-    rows = np.arange(tables.shape[0])[:, None, None]
-    chans = np.arange(tables.shape[1])[None, :, None]
-    return tables[rows, chans, i0[:, None, :]] * (1 - frac[:, None, :]) + tables[rows, chans, i1[:, None, :]] * frac[:, None, :]
+    out = np.empty(tables.shape[:2] + theta.shape[1:])
+    return periodic_lookup(np.ascontiguousarray(tables, dtype=np.float64), np.ascontiguousarray(x, dtype=np.float64), out)
 
 
 def _damping(tab, c_const, mu, c_film, theta):

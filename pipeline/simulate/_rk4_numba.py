@@ -7,7 +7,9 @@ numpy loop pays Python and dispatch overhead on every step whatever the
 batch size, this kernel pays per case and step only, so splitting a batch
 over processes divides the work. Results agree with the numpy loop to
 rounding (matrix products are summed in another order than BLAS sums them).
-Compiled on first use and cached on disk like the EMD kernels.
+:func:`periodic_lookup` interpolates the mesh tables at the angles of a
+block, with the arithmetic of the numpy gather. Compiled on first use and
+cached on disk like the EMD kernels.
 """
 from __future__ import annotations
 
@@ -15,57 +17,55 @@ import numpy as np
 
 from .._jit import njit
 
-__all__ = ["rk4_block"]
+__all__ = ["rk4_block", "periodic_lookup"]
 
 _JIT = {"nogil": True, "error_model": "numpy"}
 
 
 @njit(**_JIT)
-def _force(q, v, g, k0, k1, e0, e1, c, has_backlash, backlash):
-    """``_mesh_force`` for one case."""
+def _stage(qs, vs, c, idx, tab, c_all, f_ext, A, B, g, gm, minv, has_backlash, backlash, out):
+    """``_mesh_force`` and ``_acceleration`` (into ``out``) of case ``c`` at half step ``idx``; returns (force, delta).
+
+    Every array is read by scalar index: slicing a view of ``f_ext`` per
+    stage cost as much as the arithmetic of a 1-DOF case.
+    """
+    d = qs.shape[0]
     delta = 0.0
     ddelta = 0.0
-    for i in range(g.shape[0]):
-        delta += q[i] * g[i]
-        ddelta += v[i] * g[i]
+    for i in range(d):
+        delta += qs[i] * g[i]
+        ddelta += vs[i] * g[i]
+    k0 = tab[c, 0, idx]
+    k1 = tab[c, 1, idx]
+    e0 = tab[c, 2, idx]
+    e1 = tab[c, 3, idx]
+    damping = c_all[c, idx]
     if not has_backlash:
-        elastic = (k0 + k1) * delta - (k0 * e0 + k1 * e1)
-        return elastic + c * ddelta, delta
-    d0 = delta - e0
-    d0 = d0 if d0 > 0 else (d0 + backlash if d0 < -backlash else 0.0)
-    d1 = delta - e1
-    d1 = d1 if d1 > 0 else (d1 + backlash if d1 < -backlash else 0.0)
-    elastic = k0 * d0 + k1 * d1
-    touching = (d0 != 0 and k0 > 0) or (d1 != 0 and k1 > 0)
-    force = elastic + (c * ddelta if touching else 0.0)
-    if elastic > 0:
-        return max(force, 0.0), delta
-    if elastic < 0:
-        return min(force, 0.0), delta
-    return 0.0, delta
-
-
-@njit(**_JIT)
-def _accel(q, v, force, f_ext, A, B, gm, minv, out):
-    """``_acceleration`` for one case into ``out``."""
-    d = q.shape[0]
+        force = (k0 + k1) * delta - (k0 * e0 + k1 * e1) + damping * ddelta
+    else:
+        d0 = delta - e0
+        d0 = d0 if d0 > 0 else (d0 + backlash if d0 < -backlash else 0.0)
+        d1 = delta - e1
+        d1 = d1 if d1 > 0 else (d1 + backlash if d1 < -backlash else 0.0)
+        elastic = k0 * d0 + k1 * d1
+        touching = (d0 != 0 and k0 > 0) or (d1 != 0 and k1 > 0)
+        force = elastic + (damping * ddelta if touching else 0.0)
+        # the teeth push, never pull: the force keeps the sign of the elastic part or vanishes
+        if elastic > 0:
+            force = max(force, 0.0)
+        elif elastic < 0:
+            force = min(force, 0.0)
+        else:
+            force = 0.0
     for i in range(d):
         s = 0.0
         for k in range(d):
-            s += -q[k] * A[i, k]
+            s += -qs[k] * A[i, k]
         t = 0.0
         for k in range(d):
-            t += v[k] * B[i, k]
-        out[i] = s - t - force * gm[i] + f_ext[i] * minv[i]
-
-
-@njit(**_JIT)
-def _stage(qs, vs, c, idx, tab, c_all, f_ext, A, B, g, gm, minv, has_backlash, backlash, out):
-    """Mesh force and acceleration (into ``out``) of case ``c`` at half step ``idx``; returns (force, delta)."""
-    f, delta = _force(qs, vs, g, tab[c, 0, idx], tab[c, 1, idx], tab[c, 2, idx], tab[c, 3, idx],
-                      c_all[c, idx], has_backlash, backlash)
-    _accel(qs, vs, f, f_ext[c, :, idx], A, B, gm, minv, out)
-    return f, delta
+            t += vs[k] * B[i, k]
+        out[i] = s - t - force * gm[i] + f_ext[c, i, idx] * minv[i]
+    return force, delta
 
 
 @njit(**_JIT)
@@ -90,11 +90,14 @@ def rk4_block(q, v, tab, c_all, f_ext, A, B, g, gm, minv, sensor, h, n_sub, has_
     v3 = np.empty(d)
     q4 = np.empty(d)
     v4 = np.empty(d)
+    qc = np.empty(d)  # the case's state in a local copy, written back at the end of the block
+    vc = np.empty(d)
     hh = 0.5 * h
     h6 = h / 6
     for c in range(n):
-        qc = q[c]
-        vc = v[c]
+        for i in range(d):
+            qc[i] = q[c, i]
+            vc[i] = v[c, i]
         for i_out in range(n_out):
             for j in range(n_sub):
                 i0 = 2 * (i_out * n_sub + j)
@@ -121,3 +124,33 @@ def rk4_block(q, v, tab, c_all, f_ext, A, B, g, gm, minv, sensor, h, n_sub, has_
                     vn = vc[i] + h6 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i])
                     qc[i] = qn
                     vc[i] = vn
+        for i in range(d):
+            q[c, i] = qc[i]
+            v[c, i] = vc[i]
+
+
+@njit(**_JIT)
+def periodic_lookup(tables, x, out):
+    """Linear interpolation of per-case periodic tables at table positions; fills and returns ``out``.
+
+    ``tables`` (n, r, N), ``x`` (n, m) positions in table samples in
+    [0, N] (the angle modulo one period, scaled), ``out`` (n, r, m).  The
+    arithmetic of the numpy gather it replaces (``_dynamics._lookup``),
+    without its (n, r, m) index arrays.
+    """
+    n, r, n_tab = tables.shape
+    m = x.shape[1]
+    i0s = np.empty(m, np.intp)
+    i1s = np.empty(m, np.intp)
+    frac = np.empty(m)
+    for c in range(n):
+        for j in range(m):
+            i = int(np.floor(x[c, j]))
+            frac[j] = x[c, j] - i
+            i %= n_tab
+            i0s[j] = i
+            i1s[j] = (i + 1) % n_tab
+        for k in range(r):
+            for j in range(m):
+                out[c, k, j] = tables[c, k, i0s[j]] * (1 - frac[j]) + tables[c, k, i1s[j]] * frac[j]
+    return out
