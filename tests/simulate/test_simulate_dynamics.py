@@ -202,6 +202,28 @@ def test_bad_options(pair):
         simulate_gear_vibration(pair, [], fs=FS, n_samples=256)
 
 
+def test_table_lookup_interpolates_linearly_around_the_period():
+    from gearpipe.simulate._dynamics import _lookup
+
+    rng = np.random.default_rng(3)
+    n_tab = 64
+    tables = rng.normal(size=(3, 4, n_tab))
+    step = 2 * np.pi / n_tab
+    # on the table's own points, half-way between, below zero, past one period, and just below 2 pi
+    theta = np.array([[0.0, step, 2.5 * step, -step, 2 * np.pi + 3 * step, 2 * np.pi - 0.25 * step]] * 3)
+    theta[1] += 4 * np.pi
+    out = _lookup(tables, theta)
+    assert out.shape == (3, 4, 6)
+    t = tables
+    np.testing.assert_allclose(out[:, :, 0], t[:, :, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[:, :, 1], t[:, :, 1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[:, :, 2], 0.5 * (t[:, :, 2] + t[:, :, 3]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[:, :, 3], t[:, :, -1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[:, :, 4], t[:, :, 3], rtol=0, atol=1e-12)
+    # the wrap: three quarters of the way from the last point back to the first
+    np.testing.assert_allclose(out[:, :, 5], 0.25 * t[:, :, -1] + 0.75 * t[:, :, 0], rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("model, backlash", [("1dof", 1e-5), ("6dof", None)])
 def test_compiled_steps_equal_the_numpy_loop(model, backlash):
     pair = GearPair()
