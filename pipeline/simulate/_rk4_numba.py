@@ -69,6 +69,73 @@ def _stage(qs, vs, c, idx, tab, c_all, f_ext, A, B, g, gm, minv, has_backlash, b
 
 
 @njit(**_JIT)
+def _accel_1dof(q, v, k0, k1, e0, e1, damping, fe, g0, a00, b00, gm0, minv0, has_backlash, backlash):
+    """``_stage`` of a one-coordinate model in scalars: (acceleration, force, delta), the same arithmetic."""
+    delta = 0.0 + q * g0
+    ddelta = 0.0 + v * g0
+    if not has_backlash:
+        force = (k0 + k1) * delta - (k0 * e0 + k1 * e1) + damping * ddelta
+    else:
+        d0 = delta - e0
+        d0 = d0 if d0 > 0 else (d0 + backlash if d0 < -backlash else 0.0)
+        d1 = delta - e1
+        d1 = d1 if d1 > 0 else (d1 + backlash if d1 < -backlash else 0.0)
+        elastic = k0 * d0 + k1 * d1
+        touching = (d0 != 0 and k0 > 0) or (d1 != 0 and k1 > 0)
+        force = elastic + (damping * ddelta if touching else 0.0)
+        if elastic > 0:
+            force = max(force, 0.0)
+        elif elastic < 0:
+            force = min(force, 0.0)
+        else:
+            force = 0.0
+    return (0.0 + (-q * a00)) - (0.0 + v * b00) - force * gm0 + fe * minv0, force, delta
+
+
+@njit(**_JIT)
+def _rk4_block_1dof(q, v, tab, c_all, f_ext, A, B, g, gm, minv, sensor, h, n_sub, has_backlash, backlash,
+                    rec, start, n_out):
+    """``rk4_block`` for one coordinate (the 1-DOF model), the state in scalars: 4x faster, equal bit for bit."""
+    hh = 0.5 * h
+    h6 = h / 6
+    g0, a00, b00, gm0, minv0, s0 = g[0], A[0, 0], B[0, 0], gm[0], minv[0], sensor[0]
+    for c in range(q.shape[0]):
+        qc = q[c, 0]
+        vc = v[c, 0]
+        for i_out in range(n_out):
+            for j in range(n_sub):
+                i0 = 2 * (i_out * n_sub + j)
+                i1 = i0 + 1
+                i2 = i0 + 2
+                a1, f1, delta = _accel_1dof(qc, vc, tab[c, 0, i0], tab[c, 1, i0], tab[c, 2, i0], tab[c, 3, i0],
+                                            c_all[c, i0], f_ext[c, 0, i0], g0, a00, b00, gm0, minv0,
+                                            has_backlash, backlash)
+                if j == 0:
+                    rec[0, c, start + i_out] = a1 * s0
+                    rec[1, c, start + i_out] = delta
+                    rec[2, c, start + i_out] = f1
+                    rec[3, c, start + i_out] = vc * s0
+                q2 = qc + hh * vc
+                v2 = vc + hh * a1
+                a2 = _accel_1dof(q2, v2, tab[c, 0, i1], tab[c, 1, i1], tab[c, 2, i1], tab[c, 3, i1], c_all[c, i1],
+                                 f_ext[c, 0, i1], g0, a00, b00, gm0, minv0, has_backlash, backlash)[0]
+                q3 = qc + hh * v2
+                v3 = vc + hh * a2
+                a3 = _accel_1dof(q3, v3, tab[c, 0, i1], tab[c, 1, i1], tab[c, 2, i1], tab[c, 3, i1], c_all[c, i1],
+                                 f_ext[c, 0, i1], g0, a00, b00, gm0, minv0, has_backlash, backlash)[0]
+                q4 = qc + h * v3
+                v4 = vc + h * a3
+                a4 = _accel_1dof(q4, v4, tab[c, 0, i2], tab[c, 1, i2], tab[c, 2, i2], tab[c, 3, i2], c_all[c, i2],
+                                 f_ext[c, 0, i2], g0, a00, b00, gm0, minv0, has_backlash, backlash)[0]
+                qn = qc + h6 * (vc + 2 * v2 + 2 * v3 + v4)
+                vn = vc + h6 * (a1 + 2 * a2 + 2 * a3 + a4)
+                qc = qn
+                vc = vn
+        q[c, 0] = qc
+        v[c, 0] = vc
+
+
+@njit(**_JIT)
 def rk4_block(q, v, tab, c_all, f_ext, A, B, g, gm, minv, sensor, h, n_sub, has_backlash, backlash,
               rec, start, n_out):
     """Advance every case ``n_out`` internal samples of ``n_sub`` RK4 steps; record as the numpy loop does.
@@ -80,6 +147,10 @@ def rk4_block(q, v, tab, c_all, f_ext, A, B, g, gm, minv, sensor, h, n_sub, has_
     ``sensor`` (d,) weighs the coordinates into the sensor's acceleration and velocity.
     """
     n, d = q.shape
+    if d == 1:  # loops of one trip cost more than the 1-DOF arithmetic
+        _rk4_block_1dof(q, v, tab, c_all, f_ext, A, B, g, gm, minv, sensor, h, n_sub, has_backlash, backlash,
+                        rec, start, n_out)
+        return
     a1 = np.empty(d)
     a2 = np.empty(d)
     a3 = np.empty(d)

@@ -224,7 +224,7 @@ def test_table_lookup_interpolates_linearly_around_the_period():
     np.testing.assert_allclose(out[:, :, 5], 0.25 * t[:, :, -1] + 0.75 * t[:, :, 0], rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("model, backlash", [("1dof", 1e-5), ("6dof", None)])
+@pytest.mark.parametrize("model, backlash", [("1dof", 1e-5), ("1dof", None), ("6dof", None)])
 def test_compiled_steps_equal_the_numpy_loop(model, backlash):
     pair = GearPair()
     cases = [Case(speed=30.0, load=20.0, fault=make_fault("crack", pair, 0.5), phase=0.3),
