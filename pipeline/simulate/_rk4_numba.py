@@ -23,8 +23,28 @@ _JIT = {"nogil": True, "error_model": "numpy"}
 
 
 @njit(**_JIT)
+def _mesh_force(delta, ddelta, k0, k1, e0, e1, damping, has_backlash, backlash):
+    """``_dynamics._mesh_force`` of one case from its deflection and rate along the line of action."""
+    if not has_backlash:
+        return (k0 + k1) * delta - (k0 * e0 + k1 * e1) + damping * ddelta
+    d0 = delta - e0
+    d0 = d0 if d0 > 0 else (d0 + backlash if d0 < -backlash else 0.0)
+    d1 = delta - e1
+    d1 = d1 if d1 > 0 else (d1 + backlash if d1 < -backlash else 0.0)
+    elastic = k0 * d0 + k1 * d1
+    touching = (d0 != 0 and k0 > 0) or (d1 != 0 and k1 > 0)
+    force = elastic + (damping * ddelta if touching else 0.0)
+    # the teeth push, never pull: the force keeps the sign of the elastic part or vanishes
+    if elastic > 0:
+        return max(force, 0.0)
+    if elastic < 0:
+        return min(force, 0.0)
+    return 0.0
+
+
+@njit(**_JIT)
 def _stage(qs, vs, c, idx, tab, c_all, f_ext, A, B, g, gm, minv, has_backlash, backlash, out):
-    """``_mesh_force`` and ``_acceleration`` (into ``out``) of case ``c`` at half step ``idx``; returns (force, delta).
+    """Mesh force and acceleration (into ``out``) of case ``c`` at half step ``idx``; returns (force, delta).
 
     Every array is read by scalar index: slicing a view of ``f_ext`` per
     stage cost as much as the arithmetic of a 1-DOF case.
@@ -40,23 +60,7 @@ def _stage(qs, vs, c, idx, tab, c_all, f_ext, A, B, g, gm, minv, has_backlash, b
     e0 = tab[c, 2, idx]
     e1 = tab[c, 3, idx]
     damping = c_all[c, idx]
-    if not has_backlash:
-        force = (k0 + k1) * delta - (k0 * e0 + k1 * e1) + damping * ddelta
-    else:
-        d0 = delta - e0
-        d0 = d0 if d0 > 0 else (d0 + backlash if d0 < -backlash else 0.0)
-        d1 = delta - e1
-        d1 = d1 if d1 > 0 else (d1 + backlash if d1 < -backlash else 0.0)
-        elastic = k0 * d0 + k1 * d1
-        touching = (d0 != 0 and k0 > 0) or (d1 != 0 and k1 > 0)
-        force = elastic + (damping * ddelta if touching else 0.0)
-        # the teeth push, never pull: the force keeps the sign of the elastic part or vanishes
-        if elastic > 0:
-            force = max(force, 0.0)
-        elif elastic < 0:
-            force = min(force, 0.0)
-        else:
-            force = 0.0
+    force = _mesh_force(delta, ddelta, k0, k1, e0, e1, damping, has_backlash, backlash)
     for i in range(d):
         s = 0.0
         for k in range(d):
@@ -73,22 +77,7 @@ def _accel_1dof(q, v, k0, k1, e0, e1, damping, fe, g0, a00, b00, gm0, minv0, has
     """``_stage`` of a one-coordinate model in scalars: (acceleration, force, delta), the same arithmetic."""
     delta = 0.0 + q * g0
     ddelta = 0.0 + v * g0
-    if not has_backlash:
-        force = (k0 + k1) * delta - (k0 * e0 + k1 * e1) + damping * ddelta
-    else:
-        d0 = delta - e0
-        d0 = d0 if d0 > 0 else (d0 + backlash if d0 < -backlash else 0.0)
-        d1 = delta - e1
-        d1 = d1 if d1 > 0 else (d1 + backlash if d1 < -backlash else 0.0)
-        elastic = k0 * d0 + k1 * d1
-        touching = (d0 != 0 and k0 > 0) or (d1 != 0 and k1 > 0)
-        force = elastic + (damping * ddelta if touching else 0.0)
-        if elastic > 0:
-            force = max(force, 0.0)
-        elif elastic < 0:
-            force = min(force, 0.0)
-        else:
-            force = 0.0
+    force = _mesh_force(delta, ddelta, k0, k1, e0, e1, damping, has_backlash, backlash)
     return (0.0 + (-q * a00)) - (0.0 + v * b00) - force * gm0 + fe * minv0, force, delta
 
 
