@@ -72,7 +72,7 @@ from scipy.signal import fftconvolve, firwin, kaiserord
 from .._validation import ParameterError, check_fs, check_option, check_range, ensure_int
 from ._geometry import GearPair
 from ._mesh_stiffness import _smooth, mesh_tables
-from ._profiles import profile_from_dict
+from ._profiles import Constant, profile_from_dict
 from ._tribology import Lubricant, squeeze_film_damping, xu_friction_coefficient
 
 MODELS = ("1dof", "2dof-torsion", "4dof", "6dof", "8dof")
@@ -652,11 +652,28 @@ def _damping(tab, c_const, mu, c_film, theta):
     return c_const[:, None] + mu[:, None] * (tab[:, 0] + tab[:, 1])
 
 
+def _profile_rows(profiles, t, what):
+    """``p.integral(t)``, ``p.derivative(t)`` or ``p.value(t)`` of every profile, (n, len(t)).
+
+    The constant profiles in one product (the same arithmetic, row by row,
+    cost a fifth of a 1-DOF simulation in Python calls), the others one by one.
+    """
+    out = np.empty((len(profiles), t.size))
+    const = [i for i, p in enumerate(profiles) if type(p) is Constant]
+    if const:
+        level = np.array([profiles[i].level for i in const], dtype=float)[:, None]
+        out[const] = level * t if what == "integral" else (0.0 if what == "derivative" else level)
+    for i, p in enumerate(profiles):
+        if type(p) is not Constant:
+            out[i] = getattr(p, what)(t)
+    return out
+
+
 def _conditions(speeds, loads, phase, t):
     """Nominal angle, angular acceleration and load torque, each (n, len(t))."""
-    theta = np.stack([2 * np.pi * p.integral(t) for p in speeds]) + phase[:, None]
-    accel = np.stack([2 * np.pi * p.derivative(t) for p in speeds])
-    torque = np.stack([p.value(t) for p in loads])
+    theta = 2 * np.pi * _profile_rows(speeds, t, "integral") + phase[:, None]
+    accel = 2 * np.pi * _profile_rows(speeds, t, "derivative")
+    torque = _profile_rows(loads, t, "value")
     return theta, accel, torque
 
 
