@@ -620,10 +620,14 @@ _REFINE_BUDGETS = 2  # further budgets of the best candidates' search (see rank_
 SECOND_LOOKS = ("all", "leader", "none")
 
 
-def _emulator_targets(X, Xr, scale):
-    """Per-feature quantile differences to the recording, in units of ``scale``, flattened."""
-    q = (np.arange(_N_QUANTILES) + 0.5) / _N_QUANTILES
-    return ((np.quantile(X, q, axis=0) - np.quantile(Xr, q, axis=0)) / scale).ravel()
+def _feature_quantiles(X):
+    """The emulator's quantile levels of every feature, (_N_QUANTILES, n_features)."""
+    return np.quantile(X, (np.arange(_N_QUANTILES) + 0.5) / _N_QUANTILES, axis=0)
+
+
+def _emulator_targets(qx, qr, scale):
+    """Quantile differences to the recording (``_feature_quantiles`` of each) in units of ``scale``, flattened."""
+    return ((qx - qr) / scale).ravel()
 
 
 def _emulator_kernel(d):
@@ -654,6 +658,8 @@ def _emulator_search(evaluate, cache, space, Xr, rng):
     d = len(space)
     sampler = qmc.Sobol(d, seed=rng)
     kernel, n_fits = None, 0
+    # every evaluation's quantiles once (recomputed at every proposal they cost as much as the fits)
+    quantiles, qr = {}, _feature_quantiles(Xr)
     try:
         while True:
             done = [v for v in cache.values() if v[2] is not None]
@@ -663,7 +669,10 @@ def _emulator_search(evaluate, cache, space, Xr, rng):
             means = np.array([v[2].mean(axis=0) for v in done])
             spread = np.subtract(*np.percentile(means, [75, 25], axis=0)) / 1.349
             scale = np.maximum(np.maximum(spread, Xr.std(axis=0)), _MIN_STD)
-            Y = np.array([_emulator_targets(v[2], Xr, scale) for v in done])
+            for key, v in cache.items():
+                if v[2] is not None and key not in quantiles:
+                    quantiles[key] = _feature_quantiles(v[2])
+            Y = np.array([_emulator_targets(quantiles[key], qr, scale) for key, v in cache.items() if v[2] is not None])
             # the emulator models the leading principal components of the targets (the fit's cost grows with them)
             Y_mean = Y.mean(axis=0)
             _, sv, Vt = np.linalg.svd(Y - Y_mean, full_matrices=False)
