@@ -105,7 +105,7 @@ def gap_benchmark(sim_batch, real_base, *, effects=None, strengths=(1, 2, 3), se
     effects : sequence of str, optional
         Effects to hide (names in :data:`~gearpipe.gap.EFFECTS` with
         ``benchmark_ranges``); by default all of them.  The candidates of
-        every diagnosis are always the whole library.
+        every diagnosis are ``candidates``, whatever is hidden.
     strengths : sequence of {1, 2, 3}, default=(1, 2, 3)
     seeds : sequence of int, default=(0, 1)
     measure : str, default='mmd'
