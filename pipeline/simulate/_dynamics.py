@@ -618,20 +618,20 @@ def _error_tables(pair, cases, n_per_mesh, transition, stiffness, n_harmonics):
 
 def _add_tooth_errors(tab, errors, theta):
     """Add the tooth-error deviation to the looked-up slot deviations (rows 2-3 of ``tab``), in place."""
+    from ._rk4_numba import periodic_lookup
+
     if errors is None:
         return tab
     tables, which, revs = errors
     n_tab = tables.shape[-1]
-    for idx in np.unique(which[which >= 0]):
-        sel = np.flatnonzero(which == idx)
-        x = np.mod(theta[sel], 2 * np.pi * revs) * (n_tab / (2 * np.pi * revs))
-        i0 = np.floor(x).astype(np.intp)
-        frac = x - i0
-        i0 %= n_tab
-        i1 = (i0 + 1) % n_tab
-        t = tables[idx]
-        value = t[:, i0] * (1 - frac[None]) + t[:, i1] * frac[None]     # (2, n_sel, m)
-        tab[sel, 2:4] += np.moveaxis(value, 0, 1)
+    sel = np.flatnonzero(which >= 0)
+    if sel.size:
+        period = 2 * np.pi * revs
+        value = periodic_lookup(np.ascontiguousarray(tables, dtype=np.float64),
+                                np.ascontiguousarray(which[sel], dtype=np.intp),
+                                np.ascontiguousarray(theta[sel], dtype=np.float64), period, n_tab / period,
+                                np.empty((sel.size, 2, theta.shape[1])))
+        tab[sel, 2:4] += value
     return tab
 
 
@@ -639,10 +639,10 @@ def _lookup(tables, theta):
     """Linear interpolation of per-signal periodic tables (n, r, N) at angles (n, m)."""
     from ._rk4_numba import periodic_lookup
 
-    n_tab = tables.shape[-1]
-    x = np.mod(theta, 2 * np.pi) * (n_tab / (2 * np.pi))
-    out = np.empty(tables.shape[:2] + theta.shape[1:])
-    return periodic_lookup(np.ascontiguousarray(tables, dtype=np.float64), np.ascontiguousarray(x, dtype=np.float64), out)
+    n, n_tab = tables.shape[0], tables.shape[-1]
+    return periodic_lookup(np.ascontiguousarray(tables, dtype=np.float64), np.arange(n, dtype=np.intp),
+                           np.ascontiguousarray(theta, dtype=np.float64), 2 * np.pi, n_tab / (2 * np.pi),
+                           np.empty((n, tables.shape[1], theta.shape[1])))
 
 
 def _damping(tab, c_const, mu, c_film, theta):

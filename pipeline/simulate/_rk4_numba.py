@@ -190,27 +190,38 @@ def rk4_block(q, v, tab, c_all, f_ext, A, B, g, gm, minv, sensor, h, n_sub, has_
 
 
 @njit(**_JIT)
-def periodic_lookup(tables, x, out):
-    """Linear interpolation of per-case periodic tables at table positions; fills and returns ``out``.
+def periodic_lookup(tables, which, theta, period, scale, out):
+    """Linear interpolation of periodic tables at angles; fills and returns ``out``.
 
-    ``tables`` (n, r, N), ``x`` (n, m) positions in table samples in
-    [0, N] (the angle modulo one period, scaled), ``out`` (n, r, m).  The
-    arithmetic of the numpy gather it replaces (``_dynamics._lookup``),
-    without its (n, r, m) index arrays.
+    ``tables`` (n_tables, r, N), ``which`` (n,) the table of each case,
+    ``theta`` (n, m) angles (rad), ``period`` the tables' period (rad),
+    ``scale`` = N / period; ``out`` (n, r, m).  The arithmetic of the numpy
+    code it replaces (``np.mod(theta, period) * scale``, then a gather), to
+    the last bit, without numpy's floor division inside ``np.mod`` or the
+    (n, r, m) index arrays of the gather.
     """
-    n, r, n_tab = tables.shape
-    m = x.shape[1]
+    r, n_tab = tables.shape[1], tables.shape[2]
+    n, m = theta.shape
     i0s = np.empty(m, np.intp)
     i1s = np.empty(m, np.intp)
     frac = np.empty(m)
     for c in range(n):
         for j in range(m):
-            i = int(np.floor(x[c, j]))
-            frac[j] = x[c, j] - i
+            # np.mod: the C remainder, moved into [0, period) when its sign differs from the period's
+            w = np.fmod(theta[c, j], period)
+            if w != 0.0:
+                if (w < 0) != (period < 0):
+                    w += period
+            else:
+                w = 0.0
+            x = w * scale
+            i = int(np.floor(x))
+            frac[j] = x - i
             i %= n_tab
             i0s[j] = i
             i1s[j] = (i + 1) % n_tab
+        t = which[c]
         for k in range(r):
             for j in range(m):
-                out[c, k, j] = tables[c, k, i0s[j]] * (1 - frac[j]) + tables[c, k, i1s[j]] * frac[j]
+                out[c, k, j] = tables[t, k, i0s[j]] * (1 - frac[j]) + tables[t, k, i1s[j]] * frac[j]
     return out
