@@ -182,7 +182,7 @@ def _add_second_look(p):
     # gap._calibrate.SECOND_LOOKS written out: importing the gap package here would slow every command's start
     p.add_argument("--second-look", choices=("all", "leader", "none"), default="all",
                    help="which tip relief gets one more search from a scan of its mesh lines: every one whatever "
-                        "its rank (default; about two minutes), only a leading one that removes half of the gap, "
+                        "its rank (default; about 90 s), only a leading one that removes half of the gap, "
                         "or none")
 
 

@@ -66,7 +66,7 @@ gets one more budget, whatever its rank: its search resumes from
 every earlier evaluation, with its scan's point as the next start
 (:func:`~gearpipe.gap._relief_scan.relief_scan`: the mesh lines of one
 re-simulated signal per (condition, class) group, at most four, matched over
-a coarse and a fine grid; about two minutes).  A relief about the static
+a coarse and a fine grid; about a minute and a half).  A relief about the static
 deflection (2 um over 3 mm) has a basin a few hundredths of the box wide
 among neighbouring valleys, where the emulator ended on every seed tried;
 the scan's point lay within 3 % of both values on seeds 0 and 1 (36 signals
@@ -944,7 +944,7 @@ def rank_effects(effects: Sequence[Effect | type[Effect] | str], sim_batch: Sign
     second_look : {'all', 'leader', 'none'}, default='all'
         Which candidates with a ``scan_start`` get one more budget from their
         scan (module docstring, "A second look"): every one whatever its rank
-        (about two minutes each), only the one leading after the refinement
+        (about a minute and a half each), only the one leading after the refinement
         if it removes ``min_shrinkage`` of the gap, or none.
     random_state : None, int or numpy.random.Generator, default=0
         Seed; every effect gets its own child seed, so adding a candidate does
