@@ -662,17 +662,18 @@ def _emulator_search(evaluate, cache, space, Xr, rng):
     quantiles, qr = {}, _feature_quantiles(Xr)
     try:
         while True:
-            done = [v for v in cache.values() if v[2] is not None]
+            items = [(key, v) for key, v in cache.items() if v[2] is not None]
+            done = [v for _, v in items]
             if len(done) < 2:
                 return
             U = np.array([v[1] for v in done])
             means = np.array([v[2].mean(axis=0) for v in done])
             spread = np.subtract(*np.percentile(means, [75, 25], axis=0)) / 1.349
             scale = np.maximum(np.maximum(spread, Xr.std(axis=0)), _MIN_STD)
-            for key, v in cache.items():
-                if v[2] is not None and key not in quantiles:
+            for key, v in items:
+                if key not in quantiles:
                     quantiles[key] = _feature_quantiles(v[2])
-            Y = np.array([_emulator_targets(quantiles[key], qr, scale) for key, v in cache.items() if v[2] is not None])
+            Y = np.array([_emulator_targets(quantiles[key], qr, scale) for key, _ in items])
             # the emulator models the leading principal components of the targets (the fit's cost grows with them)
             Y_mean = Y.mean(axis=0)
             _, sv, Vt = np.linalg.svd(Y - Y_mean, full_matrices=False)
