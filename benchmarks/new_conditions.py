@@ -73,9 +73,9 @@ ROOT = Path(__file__).resolve().parents[1]
 HARD_SNR_DB = 10.0
 
 
-def _simulated(name, quick, progress, cache, n_samples=None, snr_db=HARD_SNR_DB):
+def _simulated(name, quick, progress, cache, n_samples=None, snr_db=HARD_SNR_DB, repetitions=None):
     """The simulated set, cached as a dataset keyed by its configuration (``n_samples``: another record length;
-    ``snr_db``: the harder set's measurement noise)."""
+    ``snr_db``: the harder set's measurement noise; ``repetitions``: recordings per class and condition)."""
     from gearpipe.gap import AdditiveNoise, TransmissionPath
     from gearpipe.io import load_dataset, write_dataset
     from gearpipe.simulate import generate_batch, load_config
@@ -89,6 +89,8 @@ def _simulated(name, quick, progress, cache, n_samples=None, snr_db=HARD_SNR_DB)
             config["corrections"] = {**config["corrections"], "amounts_um": [0.0, 5.0, 10.0], "lengths_um": [2500.0]}
     if n_samples:
         config["n_samples"] = int(n_samples)
+    if repetitions:
+        config["repetitions"] = int(repetitions)
     key = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
     path = cache / f"{name}-sim-{key}"
     if path.is_dir():
@@ -251,12 +253,22 @@ def tasks(name, table):
     return out
 
 
-def run_set(name, table, default, *, label="label", seed=0):
+#: Configurations every run scores (the summary compares them), whatever ``--configs`` says.
+ALWAYS_SCORED = ("default", "projection none", "baseline: logreg on 7 raw statistics")
+
+
+def run_set(name, table, default, *, label="label", seed=0, only=None):
+    """Score every configuration (or those named in ``only`` and :data:`ALWAYS_SCORED`) on every task of a set."""
     from gearpipe.evaluate import reference_mask, score_task
     from gearpipe.models import severity_fit_params
 
     rows = []
     configs = configurations(table, default)
+    if only is not None:
+        unknown = sorted(set(only) - set(configs))
+        if unknown:
+            raise SystemExit(f"new_conditions.py: unknown configuration(s) {unknown}; known: {sorted(configs)}")
+        configs = {k: v for k, v in configs.items() if k in set(only) | set(ALWAYS_SCORED)}
     for task, train, test, use_reference in tasks(name, table):
         ref = reference_mask(table, test, label=label, random_state=seed) if use_reference else None
         for cname, factory in configs.items():
@@ -327,6 +339,10 @@ def main(argv=None):
                         "(default: DEFAULT_FEATURES's; every record must cover it plus one revolution at each end)")
     parser.add_argument("--hop-revs", type=int, help="step between window starts in revolutions (default: the "
                         "window, no overlap); overlapping windows of a recording stay on its side of every split")
+    parser.add_argument("--repetitions", type=int, help="recordings per class and condition of the simulated "
+                        "sets (default: each set's own; a learning curve in training recordings)")
+    parser.add_argument("--configs", help="';'-separated configurations to score besides "
+                        f"{', '.join(ALWAYS_SCORED)} (default: all)")
     parser.add_argument("--out", default=str(ROOT / "runs" / "new_conditions.csv"))
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
@@ -352,7 +368,7 @@ def main(argv=None):
             sets += [(f"gfd {ch}", f"gfd-{ch}", batch) for ch, batch in _gfd_batches(data / "gfd",
                                                                                       args.channels.split(","))]
         else:
-            batch = _simulated(name, args.quick, progress, cache, args.n_samples, args.snr_db)
+            batch = _simulated(name, args.quick, progress, cache, args.n_samples, args.snr_db, args.repetitions)
             # the noise is added after the cached simulation: its level names the cached table
             noise = f"-snr{args.snr_db:g}" if name == "hard" and args.snr_db != HARD_SNR_DB else ""
             sets.append((name, f"{name}{'-quick' if args.quick else ''}{noise}", batch))
@@ -369,7 +385,8 @@ def main(argv=None):
         t0 = time.perf_counter()
         table = _table(name, batch, settings, cache, args.jobs, progress)
         t1 = time.perf_counter()
-        frames.append(run_set(label, table, default))
+        only = None if args.configs is None else [c.strip() for c in args.configs.split(";") if c.strip()]
+        frames.append(run_set(label, table, default, only=only))
         print(f"{label}: {time.perf_counter() - t0:.0f} s (table {t1 - t0:.0f} s, {len(table)} windows)")
     df = pd.concat(frames, ignore_index=True)
     df = df.assign(window_revs=settings["window_revs"], hop_revs=settings.get("hop_revs", settings["window_revs"]))

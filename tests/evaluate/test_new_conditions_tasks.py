@@ -156,3 +156,44 @@ def test_records_too_short_for_the_window_stop_with_the_set_named():
     mod._check_windows("default", batch2, mod.table_settings(4, 2))
     with pytest.raises(ParameterError, match="set 'default'.*'slow' covers"):
         mod._check_windows("default", batch2, mod.table_settings(8, 2))
+
+
+def test_repetitions_reach_the_simulation_and_its_cache_key(monkeypatch, tmp_path):
+    import gearpipe.io
+    import gearpipe.simulate
+
+    mod = _bench()
+    configs = []
+
+    class Batch:
+        meta = pd.DataFrame({"severity": [0, 1]})
+
+    def fake(config, progress=True):
+        configs.append(dict(config))
+        return Batch()
+
+    written = []
+    monkeypatch.setattr(gearpipe.simulate, "generate_batch", fake)
+    monkeypatch.setattr(gearpipe.io, "write_dataset", lambda batch, path: written.append(path))
+    own = mod._simulated("default", False, False, tmp_path)
+    more = mod._simulated("default", False, False, tmp_path, repetitions=4)
+    assert configs[1]["repetitions"] == 4 and configs[0]["repetitions"] != 4
+    assert len(set(written)) == 2  # another number of recordings is another cached set
+    assert list(own.meta["label"]) == [0, 1] and more is not own
+
+
+def test_configs_option_scores_the_named_ones_beside_those_the_summary_compares(monkeypatch):
+    import gearpipe.evaluate
+    import pytest
+
+    mod = _bench()
+    names = ["default", "projection none", "baseline: logreg on 7 raw statistics", "select none", "features paper"]
+    monkeypatch.setattr(mod, "configurations", lambda table, default: {n: object for n in names})
+    monkeypatch.setattr(mod, "tasks", lambda name, table: [("load out: load20", None, None, False)])
+    monkeypatch.setattr(gearpipe.evaluate, "score_task",
+                        lambda *a, **k: {"accuracy": 0.5, "recording_accuracy": 0.5})
+    df = mod.run_set("hard", None, {}, only=["select none"])
+    assert sorted(df["config"]) == sorted(["select none", *mod.ALWAYS_SCORED])
+    assert len(mod.run_set("hard", None, {})) == len(names)
+    with pytest.raises(SystemExit, match="unknown configuration.*'no such'"):
+        mod.run_set("hard", None, {}, only=["no such"])
