@@ -6,6 +6,7 @@ Usage::
     python benchmarks/new_conditions.py --sets default   # one set
     python benchmarks/new_conditions.py --quick          # small grids, for a smoke run
     python benchmarks/new_conditions.py --sets hard --window-revs 8 --hop-revs 2   # longer, overlapping windows
+    python benchmarks/new_conditions.py --sets hard --repetitions 8 --configs "select none"   # more recordings
 
 Every task splits whole operating conditions (so whole recordings):
 
