@@ -126,13 +126,15 @@ def _gfd_batches(root, channels):
 _TABLE_VERSION = 3
 
 
-def table_settings(window_revs=None, hop_revs=None):
+def table_settings(window_revs=None, hop_revs=None, level_drift=None):
     """The feature-table settings of a run: :data:`DEFAULT_FEATURES` without the family, with the window.
 
     ``window_revs``: window length in revolutions (None: the default's);
     ``hop_revs``: the step between window starts (None, or the window
     itself: no overlap, and then the settings, so the cache key, are the
-    default's of that window). Every setting names the cached table.
+    default's of that window); ``level_drift``: 'keep' or 'remove'
+    (None, or the default's: the default's settings). Every setting names
+    the cached table.
     """
     from gearpipe._validation import ensure_int
     from gearpipe.features import DEFAULT_FEATURES
@@ -142,6 +144,8 @@ def table_settings(window_revs=None, hop_revs=None):
         settings["window_revs"] = ensure_int("window_revs", window_revs, minimum=1)
     if hop_revs is not None and ensure_int("hop_revs", hop_revs, minimum=1) != settings["window_revs"]:
         settings["hop_revs"] = int(hop_revs)
+    if level_drift is not None and level_drift != settings.get("level_drift", "keep"):
+        settings["level_drift"] = level_drift
     return settings
 
 
@@ -340,6 +344,8 @@ def main(argv=None):
                         "(default: DEFAULT_FEATURES's; every record must cover it plus one revolution at each end)")
     parser.add_argument("--hop-revs", type=int, help="step between window starts in revolutions (default: the "
                         "window, no overlap); overlapping windows of a recording stay on its side of every split")
+    parser.add_argument("--level-drift", choices=("keep", "remove"), help="what the windows do with a level "
+                        "drifting along a record (default: DEFAULT_FEATURES's; see gearpipe.order.remove_level_drift)")
     parser.add_argument("--repetitions", type=int, help="recordings per class and condition of the simulated "
                         "sets (default: each set's own; a learning curve in training recordings)")
     parser.add_argument("--configs", help="';'-separated configurations to score besides "
@@ -352,9 +358,10 @@ def main(argv=None):
 
     progress = not args.no_progress
     cache = ROOT / "runs" / "cache" / "new_conditions"
-    settings = table_settings(args.window_revs, args.hop_revs)
+    settings = table_settings(args.window_revs, args.hop_revs, args.level_drift)
     default = {**DEFAULT_SEVERITY, "family": DEFAULT_FEATURES["features"]}
-    print(f"windows of {settings['window_revs']} revolutions, hop {settings.get('hop_revs', settings['window_revs'])}")
+    print(f"windows of {settings['window_revs']} revolutions, hop {settings.get('hop_revs', settings['window_revs'])}, "
+          f"level drift {settings.get('level_drift', 'keep')}")
     # every set's data first, and its records checked against the window, so that a set too short for the
     # window stops the run before any table is computed (a set left out would keep its targets vacuously)
     sets = []

@@ -228,7 +228,7 @@ def feature_table(batch: SignalBatch, *, features: str = "paper", method: str = 
                   speed_source: str = "auto", gear_teeth: int | None = None, harmonics: Sequence[int] | None = None,
                   decompose_input: str = "signal", channel: str | int | None = None, n_jobs: int | None = 1,
                   client: Any = None, progress: bool = True, decompose_options: dict[str, Any] | None = None,
-                  raw_statistics: bool = False) -> pd.DataFrame:
+                  raw_statistics: bool = False, level_drift: str = "keep") -> pd.DataFrame:
     """Cut a dataset into windows and compute a feature table.
 
     Parameters
@@ -270,7 +270,13 @@ def feature_table(batch: SignalBatch, *, features: str = "paper", method: str = 
     raw_statistics : bool, default=False
         Also the seven raw statistics of each window (columns
         :data:`gearpipe.models.RAW_STAT_COLUMNS`, for the plain baseline); not
-        feature columns.
+        feature columns. They are taken on the windows as tracked, whatever
+        ``level_drift``.
+    level_drift : {'keep', 'remove'}, default='keep'
+        Windows in revolutions only: 'remove' divides every tracked record by
+        its RMS over the surrounding revolution before it is cut
+        (:func:`gearpipe.order.remove_level_drift`), so a run-up's rising
+        level does not read as shaft-order sidebands.
 
     Returns
     -------
@@ -302,17 +308,22 @@ def feature_table(batch: SignalBatch, *, features: str = "paper", method: str = 
 
 def _table_part(batch, signal_offset, *, features, method, n_components, random_state, window, hop, window_revs,
                 hop_revs, samples_per_rev, speed_source, gear_teeth, harmonics, decompose_input, channel, n_jobs,
-                client, progress, decompose_options, raw_statistics):
+                client, progress, decompose_options, raw_statistics, level_drift):
     """:func:`feature_table` of one part; ``signal_offset`` is the index of its first window in the whole table,
     so that every window keeps its own random stream."""
     from ..io import window_batch
-    from ..order import angle_windows
+    from ..order import LEVEL_DRIFT, angle_windows
+    from ._extract import _select_channel
 
     check_option("features", features, FEATURE_FAMILIES)
     check_option("decompose_input", decompose_input, DECOMPOSE_INPUTS)
+    check_option("level_drift", level_drift, LEVEL_DRIFT)
     if window and window_revs:
         raise ParameterError("Give the window in samples (window) or in revolutions (window_revs), not both.")
     angle = bool(window_revs)
+    if not angle and level_drift != "keep":
+        raise ParameterError("level_drift='remove' divides by the level over a revolution: cut the windows in "
+                             "revolutions (window_revs, --window-revs).")
     if not angle and (features != "paper" or decompose_input != "signal"):
         raise ParameterError(
             f"features={features!r} with decompose_input={decompose_input!r} works on the time-synchronous "
@@ -322,11 +333,12 @@ def _table_part(batch, signal_offset, *, features, method, n_components, random_
                 "window": window or None, "hop": hop, "window_revs": window_revs or None, "hop_revs": hop_revs,
                 "samples_per_rev": samples_per_rev if angle else None, "speed_source": speed_source,
                 "gear_teeth": None, "harmonics": None, "decompose_input": decompose_input, "channel": channel,
-                "raw_statistics": bool(raw_statistics)}
+                "raw_statistics": bool(raw_statistics), "level_drift": level_drift}
     if angle:
         revs = ensure_int("window_revs", window_revs, minimum=1)
         spr = ensure_int("samples_per_rev", samples_per_rev, minimum=8)
-        windows = angle_windows(batch, revs, hop=hop_revs, samples_per_rev=spr, speed_source=speed_source)
+        windows = angle_windows(batch, revs, hop=hop_revs, samples_per_rev=spr, speed_source=speed_source,
+                                level_drift=level_drift)
     elif window:
         windows = window_batch(batch, ensure_int("window", window, minimum=16), hop)
     else:
@@ -334,8 +346,6 @@ def _table_part(batch, signal_offset, *, features, method, n_components, random_
     parts = []
     sig = np.asarray(windows.signals)
     if sig.ndim == 3:
-        from ._extract import _select_channel
-
         sig, _ = _select_channel(sig, windows.channels, channel)
     if angle:
         z = _teeth(batch, gear_teeth)
@@ -352,7 +362,12 @@ def _table_part(batch, signal_offset, *, features, method, n_components, random_
     if raw_statistics:
         from ..models import RAW_STAT_COLUMNS, raw_window_statistics
 
-        stats = raw_window_statistics(np.asarray(sig, dtype=np.float64))
+        raw = sig
+        if level_drift != "keep":  # the baseline's statistics stay those of the tracked windows
+            raw = angle_windows(batch, revs, hop=hop_revs, samples_per_rev=spr, speed_source=speed_source).signals
+            if raw.ndim == 3:
+                raw, _ = _select_channel(np.asarray(raw), windows.channels, channel)
+        stats = raw_window_statistics(np.asarray(raw, dtype=np.float64))
         parts.append(pd.DataFrame(stats, columns=list(RAW_STAT_COLUMNS)))
     meta = windows.meta.reset_index(drop=True)
     cond = [c for c in CONDITION_COLUMNS if c in meta.columns]
@@ -427,7 +442,7 @@ def features_from_settings(batch: SignalBatch, settings: dict[str, Any], *, n_jo
     """
     keys = ("features", "method", "n_components", "random_state", "decompose_options", "window", "hop",
             "window_revs", "hop_revs", "samples_per_rev", "speed_source", "gear_teeth", "harmonics",
-            "decompose_input", "channel")
+            "decompose_input", "channel", "level_drift")
     kwargs = {k: settings[k] for k in keys if k in settings and settings[k] is not None}
     kwargs.setdefault("samples_per_rev", 512)
     return feature_table(batch, n_jobs=n_jobs, progress=progress, **kwargs)

@@ -7,7 +7,8 @@ orders are cycles per input-shaft revolution.
 from ._resample import order_track
 from ._spectra import envelope_order_spectrum, order_spectrum, time_synchronous_average
 from ._speed import angle_from_speed, angle_from_tach, estimate_speed, speed_from_tach
-from ._windows import SPEED_SOURCES, angle_windows
+from ._level import remove_level_drift, revolution_rms
+from ._windows import LEVEL_DRIFT, SPEED_SOURCES, angle_windows
 
 __all__ = [
     "speed_from_tach",
@@ -19,4 +20,6 @@ __all__ = [
     "envelope_order_spectrum",
     "time_synchronous_average",
     "angle_windows",
+    "revolution_rms",
+    "remove_level_drift",
 ]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import ParameterError, check_finite_rows, check_option, ensure_int
+from ._level import remove_level_drift
 from ._resample import track_rows
 from ._speed import _angle_from_tach, angle_from_speed, estimate_speed, speed_from_tach
 from ..io._dataset import SignalBatch
@@ -18,6 +19,8 @@ __all__ = ["angle_windows"]
 
 #: Where the shaft angle of a signal comes from (``'auto'`` takes the first available).
 SPEED_SOURCES = ("auto", "speed", "tach", "constant", "estimate")
+#: What :func:`angle_windows` does with a level that drifts along a record (see :mod:`._level`).
+LEVEL_DRIFT = ("keep", "remove")
 
 
 def _source(batch, speed_source):
@@ -109,7 +112,7 @@ def _track_all(batch, source, samples_per_rev, mesh_order, speed_range):
 
 def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samples_per_rev: int = 256,
                   speed_source: str = "auto", edge_revs: int = 1, mesh_order: float | None = None,
-                  speed_range: tuple[float, float] | None = None) -> SignalBatch:
+                  speed_range: tuple[float, float] | None = None, level_drift: str = "keep") -> SignalBatch:
     """Order-track every signal of a batch and cut it into windows of whole revolutions.
 
     Parameters
@@ -138,6 +141,12 @@ def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samp
         sidebands of the first and last revolution.
     mesh_order, speed_range : float and (float, float), optional
         For ``speed_source='estimate'`` (see :func:`estimate_speed`).
+    level_drift : {'keep', 'remove'}, default='keep'
+        'remove' divides every tracked signal by its RMS over the surrounding
+        revolution (:func:`gearpipe.order.remove_level_drift`, on the whole
+        record before it is cut, so the windows are dimensionless): a run-up's
+        growing response no longer wraps into shaft-order sidebands in a
+        window's TSA, and every once-per-revolution pattern stays.
 
     Returns
     -------
@@ -175,8 +184,11 @@ def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samp
     check_option("speed_source", speed_source, SPEED_SOURCES)
     source = _source(batch, speed_source)
     edge_revs = ensure_int("edge_revs", edge_revs, minimum=0)
+    check_option("level_drift", level_drift, LEVEL_DRIFT)
     tracked = []
     for xa, sp in _track_all(batch, source, samples_per_rev, mesh_order, speed_range):
+        if level_drift == "remove" and xa.shape[-1] >= samples_per_rev:  # a shorter record fails below, by name
+            xa = remove_level_drift(xa, samples_per_rev)
         n_whole = xa.shape[-1] // samples_per_rev
         a, b = edge_revs * samples_per_rev, max(n_whole - edge_revs, edge_revs) * samples_per_rev
         tracked.append((xa[..., a:b], sp[a:b]))
@@ -190,6 +202,8 @@ def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samp
             f"revs={revs}. Choose fewer revolutions, or longer signals."
         )
     meta = batch.meta.reset_index(drop=True)
+    # a level divided out leaves dimensionless signals
+    units = dict(batch.units) if level_drift == "keep" else {c: "1" for c in batch.units}
     parts = []
     for n in np.unique(lengths):
         rows = np.flatnonzero(lengths == n)
@@ -197,7 +211,7 @@ def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samp
             signals=np.stack([tracked[i][0][..., :n] for i in rows]).astype(np.float32),
             fs=None, meta=meta.loc[rows].reset_index(drop=True),
             speed=np.stack([tracked[i][1][:n] for i in rows]).astype(np.float32),
-            channels=list(batch.channels), units=dict(batch.units), info=dict(batch.info))
+            channels=list(batch.channels), units=units, info=dict(batch.info))
         parts.append(window_batch(sub, revs * samples_per_rev, hop * samples_per_rev))
     out = concat_batches(parts)
     order = np.argsort(out.meta["signal_id"].astype(str).to_numpy(), kind="stable")
@@ -206,5 +220,5 @@ def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samp
     out.meta["samples_per_rev"] = float(samples_per_rev)
     out.meta["start_rev"] = out.meta["start_sample"] // samples_per_rev + edge_revs
     out.info["angle_windows"] = {"revs": revs, "hop": hop, "samples_per_rev": samples_per_rev,
-                                 "speed_source": source, "edge_revs": edge_revs}
+                                 "speed_source": source, "edge_revs": edge_revs, "level_drift": level_drift}
     return out

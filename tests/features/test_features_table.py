@@ -90,3 +90,30 @@ def test_the_sideband_pattern_family_is_the_sideband_ratios_of_each_mesh_harmoni
     assert set(cols) <= set(family_columns(full, "all")) and not set(cols) & set(family_columns(full, "scale_free"))
     # the mean ratios (the 'sidebands' family) are the means of this pattern over the harmonics
     np.testing.assert_allclose(full[cols[::3]].mean(axis=1), full[f"{INDICATOR_PREFIX}log_sbr_mean_s1"], atol=1e-5)
+
+
+def test_level_drift_removed_before_the_windows_are_cut(batch):
+    from gearpipe.models import RAW_STAT_COLUMNS
+    from gearpipe.order import angle_windows
+
+    kw = dict(features="indicators", window_revs=2, samples_per_rev=256, progress=False, raw_statistics=True)
+    kept = feature_table(batch, **kw)
+    flat = feature_table(batch, level_drift="remove", **kw)
+    assert kept.attrs["features"]["level_drift"] == "keep" and flat.attrs["features"]["level_drift"] == "remove"
+    # the features are those of the windows cut from the records without their drift
+    w = angle_windows(batch, 2, samples_per_rev=256, level_drift="remove")
+    tsa = np.asarray(w.signals, float).reshape(w.n_signals, 2, 256).mean(axis=1)
+    from gearpipe.features import INDICATOR_NAMES, gear_indicators
+
+    cols = feature_columns(flat)
+    assert not np.allclose(flat[cols].to_numpy(), kept[cols].to_numpy())
+    classic = [INDICATOR_PREFIX + n.lower() for n in INDICATOR_NAMES]
+    np.testing.assert_allclose(flat[classic].to_numpy(), gear_indicators(tsa, 20), rtol=1e-4, atol=1e-6)
+    # the plain baseline's statistics stay those of the tracked windows
+    np.testing.assert_allclose(flat[list(RAW_STAT_COLUMNS)].to_numpy(), kept[list(RAW_STAT_COLUMNS)].to_numpy())
+    again = features_from_settings(batch, flat.attrs["features"])
+    np.testing.assert_allclose(again[cols].to_numpy(), flat[cols].to_numpy())
+    with pytest.raises(ParameterError, match="revolutions"):
+        feature_table(batch, window=1024, level_drift="remove", progress=False)
+    with pytest.raises(ParameterError, match="level_drift"):
+        feature_table(batch, window_revs=2, level_drift="flat", progress=False)

@@ -145,7 +145,7 @@ def test_tsa_errors_and_integer_float(rng):
         time_synchronous_average(x, SPR, n_revs=2.5)
 
 
-@pytest.mark.parametrize("module", ["_speed", "_resample", "_spectra"])
+@pytest.mark.parametrize("module", ["_speed", "_resample", "_spectra", "_level"])
 def test_docstring_examples_run(module):
     mod = importlib.import_module(f"gearpipe.order.{module}")
     result = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE)
