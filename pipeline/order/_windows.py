@@ -203,7 +203,7 @@ def angle_windows(batch: SignalBatch, revs: int, *, hop: int | None = None, samp
         )
     meta = batch.meta.reset_index(drop=True)
     # a level divided out leaves dimensionless signals
-    units = dict(batch.units) if level_drift == "keep" else {c: "1" for c in batch.units}
+    units = dict(batch.units) if level_drift == "keep" else dict(batch.units, signals="1")
     parts = []
     for n in np.unique(lengths):
         rows = np.flatnonzero(lengths == n)

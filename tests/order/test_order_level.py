@@ -68,10 +68,10 @@ def test_runup_windows_without_the_drift():
     x, speed = _runup()
     ramp = 1.0 + 2.0 * np.arange(x.size) / x.size  # the response triples along the run-up
     batch = SignalBatch((x * ramp)[None].astype(np.float32), fs=FS, meta=_meta(float(speed.mean())),
-                        speed=speed[None].astype(np.float32), units={"ch0": "m/s^2"})
+                        speed=speed[None].astype(np.float32), units={"signals": "m/s^2", "load": "N m"})
     kept = angle_windows(batch, 4, samples_per_rev=SPR)
     flat = angle_windows(batch, 4, samples_per_rev=SPR, level_drift="remove")
-    assert flat.signals.shape == kept.signals.shape and flat.units == {"ch0": "1"}
+    assert flat.signals.shape == kept.signals.shape and flat.units == {"signals": "1", "load": "N m"}
     assert flat.info["angle_windows"]["level_drift"] == "remove"
     rms = np.sqrt(np.mean(np.asarray(flat.signals, float) ** 2, axis=-1))
     np.testing.assert_allclose(rms, 1.0, atol=0.02)  # every window at one level, the first as the last
