@@ -330,6 +330,8 @@ def rank_configurations(df):
 
 
 def main(argv=None):
+    from gearpipe.order import LEVEL_DRIFT
+
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sets", default="default,hard,correction,gfd")
     parser.add_argument("--quick", action="store_true", help="small grids (a smoke run)")
@@ -344,7 +346,7 @@ def main(argv=None):
                         "(default: DEFAULT_FEATURES's; every record must cover it plus one revolution at each end)")
     parser.add_argument("--hop-revs", type=int, help="step between window starts in revolutions (default: the "
                         "window, no overlap); overlapping windows of a recording stay on its side of every split")
-    parser.add_argument("--level-drift", choices=("keep", "remove"), help="what the windows do with a level "
+    parser.add_argument("--level-drift", choices=LEVEL_DRIFT, help="what the windows do with a level "
                         "drifting along a record (default: DEFAULT_FEATURES's; see gearpipe.order.remove_level_drift)")
     parser.add_argument("--repetitions", type=int, help="recordings per class and condition of the simulated "
                         "sets (default: each set's own; a learning curve in training recordings)")
@@ -388,12 +390,12 @@ def main(argv=None):
                 _check_windows(label, batch, settings)
     except ParameterError as err:  # a clear line, not a traceback
         raise SystemExit(f"new_conditions.py: {err}") from None
+    only = None if args.configs is None else [c.strip() for c in args.configs.split(";") if c.strip()]
     frames = []
     for label, name, batch in sets:
         t0 = time.perf_counter()
         table = _table(name, batch, settings, cache, args.jobs, progress)
         t1 = time.perf_counter()
-        only = None if args.configs is None else [c.strip() for c in args.configs.split(";") if c.strip()]
         frames.append(run_set(label, table, default, only=only))
         print(f"{label}: {time.perf_counter() - t0:.0f} s (table {t1 - t0:.0f} s, {len(table)} windows)")
     df = pd.concat(frames, ignore_index=True)

@@ -37,6 +37,7 @@ non_negative_int = int_at_least(0)
 def add_window_args(p):
     """Windows and feature families, shared by ``features`` and the learning commands."""
     from ..features import DEFAULT_FEATURES, FEATURE_FAMILIES, DECOMPOSE_INPUTS
+    from ..order import LEVEL_DRIFT
 
     d = DEFAULT_FEATURES
     p.add_argument("--features", default=None, choices=FEATURE_FAMILIES,
@@ -59,10 +60,10 @@ def add_window_args(p):
                    help="teeth of the input-shaft gear (default: meta z1 or the simulator's configuration)")
     p.add_argument("--decompose-input", default="signal", choices=DECOMPOSE_INPUTS,
                    help="what the paper features decompose: the window, or its TSA residual/difference signal")
-    p.add_argument("--level-drift", default=None, choices=("keep", "remove"),
+    p.add_argument("--level-drift", default="keep", choices=LEVEL_DRIFT,
                    help="windows in revolutions: 'remove' divides each record by its RMS over the surrounding "
                    "revolution before cutting it, so a run-up's rising level does not read as shaft sidebands "
-                   f"(default: {d.get('level_drift', 'keep')})")
+                   "(default: keep)")
 
 
 def window_settings(args, method=None, seed=None):
@@ -81,9 +82,7 @@ def window_settings(args, method=None, seed=None):
             "n_components": getattr(args, "n_components", 4), "random_state": seed if seed is not None else args.seed,
             "window": args.window or None, "hop": args.hop, "window_revs": revs, "hop_revs": args.hop_revs,
             "samples_per_rev": args.samples_per_rev, "gear_teeth": args.gear_teeth,
-            "decompose_input": args.decompose_input,
-            # the default's drift handling for windows in revolutions; time windows have no revolution to divide by
-            "level_drift": args.level_drift or (DEFAULT_FEATURES.get("level_drift", "keep") if revs else "keep")}
+            "decompose_input": args.decompose_input, "level_drift": args.level_drift}
 
 
 def add_input_args(p):

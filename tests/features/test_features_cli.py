@@ -169,14 +169,12 @@ def test_default_windows_in_revolutions_need_the_shaft_angle(dataset, tmp_path):
 
 def test_level_drift_option_reaches_the_settings():
     from gearpipe.cli._common import add_window_args, window_settings
-    from gearpipe.features import DEFAULT_FEATURES
 
     parser = argparse.ArgumentParser()
     add_window_args(parser)
     parser.add_argument("--seed", type=int, default=0)
     assert window_settings(parser.parse_args(["--level-drift", "remove"]))["level_drift"] == "remove"
-    assert window_settings(parser.parse_args([]))["level_drift"] == DEFAULT_FEATURES.get("level_drift", "keep")
-    # time windows have no revolution to divide by: the default leaves them as they are
+    assert window_settings(parser.parse_args([]))["level_drift"] == "keep"
     assert window_settings(parser.parse_args(["--window", "1024"]))["level_drift"] == "keep"
     with pytest.raises(SystemExit):
         parser.parse_args(["--level-drift", "flatten"])
